@@ -37,7 +37,7 @@ def table_variants() -> dict[str, dict]:
     Table 3; ours from the NLP with the line leakage in the steady state; ours on a grid
     extended down to the speed ratio of the slow phases (0.1); ours with the machines' losses
     evaluated as in the simulation (regularized) rather than by the raw law."""
-    from hydrocomp.lookup import TABLE_3_TORQUES
+    from hydrocomp.design.lookup import TABLE_3_TORQUES
 
     extended = computed_table(speed_ratios=(0.05, 0.1, 0.15, 0.25, 0.5, 0.75, 1.0),
                               torques=(5.0,) + TABLE_3_TORQUES)

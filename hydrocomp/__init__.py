@@ -16,8 +16,9 @@ from .errors import (
     SimulationError,
     StructuralError,
 )
+from .flatten import flatten
 from .linearize import LinearModel, linearize
-from .model import Model, compile, flatten
+from .model import Model, compile
 from .ports import Flange, HydraulicPort, Port, RealInput, RealOutput
 from .simulate import SimulationResult, simulate
 

@@ -16,12 +16,12 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("hydrocomp.library.demo", "run the swing-drive study: four work-cycle cases, "
              "Table 10 and 11 beside the thesis"),
     "swing": ("hydrocomp.library.swing_study", "simulate one swing work-cycle case"),
-    "displacement-table": ("hydrocomp.displacement_study", "optimal motor displacement on "
+    "displacement-table": ("hydrocomp.library.displacement_study", "optimal motor displacement on "
                            "the thesis's Table 3 grid"),
     "export-fmu": ("hydrocomp.fmu.cli", "export a model as an FMU"),
     "cross-check": ("hydrocomp.fmu.crosscheck", "compare a model with its FMU, signal by "
                     "signal; non-zero exit when a tolerance is exceeded"),
-    "robust": ("hydrocomp.robust.study", "robust control: uncertainty weights, H-infinity "
+    "robust": ("hydrocomp.library.robust_study", "robust control: uncertainty weights, H-infinity "
                "synthesis, mu analysis, the robust controller in the work cycle"),
 }
 

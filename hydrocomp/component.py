@@ -24,7 +24,7 @@ without being rebuilt.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -34,66 +34,25 @@ import numpy as np
 from .errors import ConnectError, ParameterError
 from .ports import Port, RealInput, RealOutput, SignalPort
 
+# der, derivative_symbol and time are re-exported: components write their equations with them.
+from .variables import Equation, Variable, der, derivative_symbol, time
+
+__all__ = ["Component", "Equation", "Parameter", "ParameterValue", "System", "TableSignal",
+           "TimeTable", "Variable", "der", "derivative_symbol", "register_compiler", "time"]
+
 if TYPE_CHECKING:
     from .model import Model
 
-#: The independent variable, time [s]. Components that depend on time use this symbol.
-time = ca.SX.sym("time")
-
-# Derivative symbols, keyed by the element hash of the differentiated variable's symbol.
-_DERIVATIVES: dict[int, tuple[ca.SX, ca.SX]] = {}
-
-
-def der(x: ca.SX) -> ca.SX:
-    """The time derivative of the variable `x`, for use in equations."""
-    if not (x.is_symbolic() and x.is_scalar()):
-        raise TypeError(f"der() takes a scalar variable, got the expression {x}")
-    key = x.element_hash()
-    if key not in _DERIVATIVES:
-        _DERIVATIVES[key] = (x, ca.SX.sym(f"der({x.name()})"))
-    return _DERIVATIVES[key][1]
+#: The compiler behind `Component.compile`. `hydrocomp.model` sits above this module (it
+#: compiles components) and registers its `compile` here when imported, so that this module
+#: needs no import of it.
+_COMPILER: Callable[..., Model] | None = None
 
 
-def derivative_symbol(x: ca.SX) -> ca.SX | None:
-    """The derivative symbol of `x` if `der(x)` has been used, else None."""
-    entry = _DERIVATIVES.get(x.element_hash())
-    return entry[1] if entry else None
-
-
-@dataclass(eq=False)
-class Variable:
-    """A scalar unknown of a component (or of a port)."""
-
-    name: str
-    sym: ca.SX
-    unit: str = ""
-    description: str = ""
-    start: float = 0.0
-    nominal: float = 1.0
-    owner: Component | None = None
-    is_flow: bool = False
-    min: float = -math.inf
-    max: float = math.inf
-
-    @property
-    def path(self) -> str:
-        prefix = self.owner.path if self.owner is not None else ""
-        return f"{prefix}.{self.name}" if prefix else self.name
-
-
-@dataclass(eq=False)
-class Equation:
-    """A residual ``0 == residual`` and where it came from."""
-
-    residual: ca.SX
-    owner: Component | None
-    label: str
-
-    @property
-    def origin(self) -> str:
-        where = self.owner.path if self.owner is not None and self.owner.path else "<top>"
-        return f"{where}: {self.label}"
-
+def register_compiler(compiler: Callable[..., Model]) -> None:
+    """Make `compiler(component, **options)` the implementation of `Component.compile`."""
+    global _COMPILER
+    _COMPILER = compiler
 
 class Parameter:
     """A numeric, symbolic parameter declared on a component class.
@@ -507,9 +466,9 @@ class Component:
 
     def compile(self, **options: Any) -> Model:
         """Flatten, analyse and build the CasADi functions (see `hydrocomp.model.compile`)."""
-        from .model import compile
-
-        return compile(self, **options)
+        if _COMPILER is None:  # only if hydrocomp.model was never imported
+            raise RuntimeError("no compiler registered: import hydrocomp.model first")
+        return _COMPILER(self, **options)
 
     def __repr__(self) -> str:
         return f"<{self.describe()}>"

@@ -23,8 +23,10 @@ from typing import TYPE_CHECKING, ClassVar
 
 import casadi as ca
 
+from .variables import Variable
+
 if TYPE_CHECKING:
-    from .component import Component, Variable
+    from .component import Component
 
 
 @dataclass(frozen=True)
@@ -57,8 +59,6 @@ class Port:
 
     # Filled in by Component when the port is attached.
     def _attach(self, owner: Component, name: str) -> None:
-        from .component import Variable
-
         if self.owner is not None:
             raise ValueError(
                 f"port {name!r} of {owner.describe()} is already attached to "

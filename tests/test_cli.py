@@ -21,9 +21,9 @@ def test_a_command_whose_package_is_absent_is_left_out(monkeypatch):
     real = importlib.import_module
 
     def fake(name: str, *args, **kwargs):
-        if name.startswith("hydrocomp.robust"):
-            raise ModuleNotFoundError("No module named 'hydrocomp.robust'",
-                                      name="hydrocomp.robust")
+        if name.startswith("hydrocomp.library.robust_study"):
+            raise ModuleNotFoundError("No module named 'hydrocomp.library.robust_study'",
+                                      name="hydrocomp.library.robust_study")
         return real(name, *args, **kwargs)
 
     monkeypatch.setattr(cli.importlib, "import_module", fake)

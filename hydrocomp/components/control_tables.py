@@ -2,7 +2,7 @@
 
 The thesis's variable-motor controller reads its motor swash angle from the optimal table
 (Table 3), indexed by the speed ratio w_m / w_p and the motor torque. `LookupTable2D` is that
-block for any table on a rectangular grid; `hydrocomp.lookup.DisplacementTable.component`
+block for any table on a rectangular grid; `hydrocomp.design.lookup.DisplacementTable.component`
 makes one from an optimal-displacement table.
 """
 

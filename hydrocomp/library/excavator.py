@@ -47,7 +47,7 @@ from ..components.mechanics import (
     TorqueSensor,
 )
 from ..components.sources import SpeedSource, TableSource, TorqueSource
-from ..lookup import DisplacementTable
+from ..design.lookup import DisplacementTable
 
 RPM = math.pi / 30.0
 
@@ -363,8 +363,9 @@ def computed_table(params: SwingParameters | None = None, *, line_leakage: bool 
     which differs where loss fractions exceed one half (low load)."""
     from ..components.efficiency import DEFAULT_REGULARIZATION
     from ..components.lines import LaminarLeakage
-    from ..lookup import TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES
-    from ..optimize import DisplacementOptimizer, SteadyTransmission
+    from ..design.displacement import DisplacementOptimizer
+    from ..design.lookup import TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES
+    from ..design.transmission import SteadyTransmission
 
     p = params or SwingParameters()
     leakage = LaminarLeakage("leakage").parameter_value("K") if line_leakage else 0.0

@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
+from hydrocomp.design.lookup import DisplacementTable
 from hydrocomp.library.excavator import (
     SwingCase,
     swing_plant,
     work_cycle,
 )
 from hydrocomp.library.swing_study import run_case
-from hydrocomp.lookup import DisplacementTable
 
 CASES = [(c, m) for c in ("velocity", "position") for m in ("fixed", "variable")]
 

@@ -32,10 +32,10 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from .components.control_tables import LookupTable2D
+from ..components.control_tables import LookupTable2D
 
 if TYPE_CHECKING:
-    from .optimize import OptimalDisplacement
+    from .transmission import OptimalDisplacement
 
 #: Table 3 grid of the thesis: speed ratios w_m / w_p [1] and motor torques [N m].
 TABLE_3_SPEED_RATIOS = (0.25, 0.5, 0.75, 1.0)

@@ -22,15 +22,8 @@ import numpy as np
 
 from ..component import System
 from ..components.control import StateSpaceController
-from ..library.excavator import (
-    SwingCase,
-    swing_circuit,
-    work_cycle,
-)
-from ..library.swing_study import run_case
-from ..simulate import SimulationResult
-from . import require_control
-from .analysis import (
+from ..design.robust import require_control
+from ..design.robust.analysis import (
     Measures,
     closed_form_measures,
     closed_loop_poles,
@@ -39,7 +32,7 @@ from .analysis import (
     perturbed_performance,
     perturbed_stability,
 )
-from .synthesis import (
+from ..design.robust.synthesis import (
     ANALYSIS_SPEC,
     DESIGN_SPEC,
     INTEGRATOR_SHIFT,
@@ -54,21 +47,30 @@ from .synthesis import (
     modal_coordinates,
     reduce_controller,
 )
-from .uncertainty import (
+from ..design.robust.uncertainty import (
     DEFAULT_FREQUENCIES,
-    OUTPUT_UNITS,
-    SI_UNITS,
-    THESIS_UNITS,
     MagnitudeBound,
-    OperatingRange,
     PlantSet,
     additive_error,
     describe_set,
     fit_magnitude_bound,
     multiplicative_error,
-    perturbed_plants,
     shift_integrators,
 )
+from ..simulate import SimulationResult
+from .excavator import (
+    SwingCase,
+    swing_circuit,
+    work_cycle,
+)
+from .swing_plants import (
+    OUTPUT_UNITS,
+    SI_UNITS,
+    THESIS_UNITS,
+    OperatingRange,
+    perturbed_plants,
+)
+from .swing_study import run_case
 
 OBJECTIVES = ("velocity", "position")
 UNCERTAINTIES = ("multiplicative", "additive")

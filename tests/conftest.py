@@ -1,18 +1,20 @@
-"""Shared, module-independent fixtures: the thesis's circuit, its optimizer, the optimal table
-on the Table 3 grid and the dense sweep over 1/140 steps (each built once per session)."""
+"""Fixtures shared across the test packages, each built once per session: the thesis's
+steady circuit, its optimizer, the optimal table on the Table 3 grid and the dense sweep over
+1/140 steps (design and library tests), and the four robust designs of the default study with
+their work-cycle runs (needs the ``robust`` extra)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from hydrocomp.displacement_study import TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES
-from hydrocomp.optimize import (
+from hydrocomp.design.displacement import DisplacementOptimizer
+from hydrocomp.design.transmission import (
     THESIS_SWEEP_FRACTIONS,
-    DisplacementOptimizer,
     SteadyTransmission,
     sweep_displacement,
 )
+from hydrocomp.library.displacement_study import TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES
 
 
 @pytest.fixture(scope="session")
@@ -37,3 +39,19 @@ def dense_sweep(transmission: SteadyTransmission):
     fractions = np.array([s.motor_fraction for s in results]).reshape(R.shape)
     efficiency = np.array([s.efficiency for s in results]).reshape(R.shape)
     return results, fractions, efficiency
+
+
+@pytest.fixture(scope="session")
+def designs():
+    pytest.importorskip("control")
+    pytest.importorskip("slycot")
+    from hydrocomp.library.robust_study import design_all
+
+    return design_all()
+
+
+@pytest.fixture(scope="session")
+def cycle_runs(designs):
+    from hydrocomp.library.robust_study import cycle_comparison
+
+    return cycle_comparison(designs)

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from hydrocomp.robust import EXTRA_HINT, require_control
+from hydrocomp.design.robust import EXTRA_HINT, require_control
 
 
 @pytest.mark.parametrize("module", ["control", "slycot"])
@@ -21,8 +21,8 @@ def test_missing_module_names_the_extra(monkeypatch, module):
 def test_feature_functions_raise_the_same_error(monkeypatch):
     import numpy as np
 
-    from hydrocomp.robust.synthesis import DESIGN_SPEC
-    from hydrocomp.robust.uncertainty import fit_magnitude_bound
+    from hydrocomp.design.robust.synthesis import DESIGN_SPEC
+    from hydrocomp.design.robust.uncertainty import fit_magnitude_bound
 
     monkeypatch.setitem(sys.modules, "control", None)
     with pytest.raises(ImportError, match="hydrocomp\\[robust\\]"):
@@ -36,9 +36,9 @@ def test_package_imports_without_control():
         "import sys\n"
         "sys.modules['control'] = None\n"
         "sys.modules['slycot'] = None\n"
-        "import hydrocomp, hydrocomp.library.excavator, hydrocomp.robust.study\n"
+        "import hydrocomp, hydrocomp.library.excavator, hydrocomp.library.robust_study\n"
         "try:\n"
-        "    hydrocomp.robust.study.run_robust_study('unused')\n"
+        "    hydrocomp.library.robust_study.run_robust_study('unused')\n"
         "except ImportError as exc:\n"
         "    print(exc)\n"
     )

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from hydrocomp import cli
-from hydrocomp.displacement_study import THESIS_TABLE_3, run_displacement_table
-from hydrocomp.lookup import DisplacementTable
+from hydrocomp.design.lookup import DisplacementTable
+from hydrocomp.library.displacement_study import THESIS_TABLE_3, run_displacement_table
 
 
 @pytest.fixture(scope="module")

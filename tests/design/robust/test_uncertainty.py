@@ -9,18 +9,15 @@ import control as ct
 import numpy as np
 import pytest
 
-from hydrocomp.library.excavator import swing_plant
-from hydrocomp.robust.uncertainty import (
+from hydrocomp.design.robust.uncertainty import (
     DEFAULT_FREQUENCIES,
-    RPM,
-    OperatingRange,
     additive_error,
     fit_magnitude_bound,
-    linear_plant,
     multiplicative_error,
     shift_integrators,
-    steady_state,
 )
+from hydrocomp.library.excavator import swing_plant
+from hydrocomp.library.swing_plants import RPM, OperatingRange, linear_plant, steady_state
 from hydrocomp.simulate import simulate
 
 CASES = ["velocity_multiplicative", "velocity_additive", "position_multiplicative",
@@ -135,7 +132,7 @@ def test_shift_integrators_replaces_1_over_s_by_1_over_s_plus_shift(model):
 
 
 def test_errors_of_a_single_plant_are_zero(model):
-    from hydrocomp.robust.uncertainty import perturbed_plants
+    from hydrocomp.library.swing_plants import perturbed_plants
 
     rng = OperatingRange(motor_speeds_rpm=(1000.0,), load_torques=(100.0,),
                          oil_temperatures=(60.0,), motor_fractions=(1.0,))

@@ -1,14 +1,15 @@
-"""Robust control of the swing drive (thesis chapter 4, MODEL.md section 5).
+"""Robust control design (thesis chapter 4): uncertainty, H-infinity synthesis, mu analysis.
 
-- `uncertainty`: steady states and linearizations of the nonlinear swing plant over an
-  operating range (the perturbed plants), the nominal plant, the multiplicative and additive
-  error magnitudes l_I(w), l_A(w) and stable minimum-phase weights bounding them.
+- `uncertainty`: a set of perturbed linear plants and its nominal plant, the multiplicative
+  and additive error magnitudes l_I(w), l_A(w) and stable minimum-phase weights bounding them.
 - `synthesis`: performance and control weights (Table 5), the generalized plants of
   eqs 4.9-4.10, H-infinity synthesis and DC-gain-matched order reduction.
 - `analysis`: nominal stability, nominal and robust performance, robust stability over
   frequency (Figs 29-31).
-- `study`: the ``hydrocomp robust`` job: the four designs, the analysis, and the reduced
-  velocity controller in the nonlinear work-cycle simulation against the PID.
+
+The swing drive's perturbed plants are built in `hydrocomp.library.swing_plants`, and the
+``hydrocomp robust`` study (four designs, their analysis, the reduced velocity controller in
+the nonlinear work cycle against the PID) in `hydrocomp.library.robust_study`.
 
 This feature needs python-control and slycot (``pip install 'hydrocomp[robust]'``); they are
 imported only when a function of this package runs, so the rest of hydrocomp works without
@@ -35,7 +36,7 @@ def require_control() -> ModuleType:
     except ImportError as exc:
         missing = getattr(exc, "name", None) or "python-control/slycot"
         raise ImportError(
-            f"hydrocomp.robust needs python-control and slycot ({missing} is missing): "
+            f"hydrocomp.design.robust needs python-control and slycot ({missing} is missing): "
             f"{EXTRA_HINT}", name=missing) from exc
     return control
 

@@ -8,7 +8,7 @@ import pytest
 
 from hydrocomp import System, simulate
 from hydrocomp.components.control_tables import LookupTable2D
-from hydrocomp.lookup import DisplacementTable
+from hydrocomp.design.lookup import DisplacementTable
 
 
 def small_table() -> DisplacementTable:

@@ -19,20 +19,19 @@ from hydrocomp.components.efficiency import (
 from hydrocomp.components.fluids import MINERAL_OIL_10W, celsius
 from hydrocomp.components.lines import LaminarLeakage
 from hydrocomp.components.machines import THESIS_DISPLACEMENT
-from hydrocomp.displacement_study import (
+from hydrocomp.design.displacement import DisplacementOptimizer, optimal_displacement
+from hydrocomp.design.transmission import (
+    THESIS_PUMP_SPEED,
+    THESIS_SWEEP_FRACTIONS,
+    OperatingStatus,
+    SteadyTransmission,
+    sweep_displacement,
+    thesis_style_sweep,
+)
+from hydrocomp.library.displacement_study import (
     TABLE_3_SPEED_RATIOS,
     TABLE_3_TORQUES,
     THESIS_TABLE_3,
-)
-from hydrocomp.optimize import (
-    THESIS_PUMP_SPEED,
-    THESIS_SWEEP_FRACTIONS,
-    DisplacementOptimizer,
-    OperatingStatus,
-    SteadyTransmission,
-    optimal_displacement,
-    sweep_displacement,
-    thesis_style_sweep,
 )
 
 #: MODEL.md section 3: the thesis-style sweep of the default law on the Table 3 grid.

@@ -25,12 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from .components.fluids import MINERAL_OIL_10W, celsius
-from .lookup import TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES, THESIS_TABLE_3, DisplacementTable
-from .optimize import (
+from ..components.fluids import MINERAL_OIL_10W, celsius
+from ..design.displacement import DisplacementOptimizer
+from ..design.lookup import TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES, THESIS_TABLE_3, DisplacementTable
+from ..design.transmission import (
     THESIS_SWEEP_FRACTIONS,
     THESIS_VISCOSITY,
-    DisplacementOptimizer,
     OptimalDisplacement,
     sweep_displacement,
 )

@@ -8,8 +8,8 @@ import control as ct
 import numpy as np
 import pytest
 
-from hydrocomp.robust.analysis import closed_loop_poles, is_stable
-from hydrocomp.robust.synthesis import (
+from hydrocomp.design.robust.analysis import closed_loop_poles, is_stable
+from hydrocomp.design.robust.synthesis import (
     ANALYSIS_SPEC,
     DESIGN_SPEC,
     REDUCTION_CUTOFF,

@@ -5,8 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hydrocomp.robust.analysis import closed_form_measures, lft_measures, mu_upper_bound
-from hydrocomp.robust.synthesis import ANALYSIS_SPEC, MAX_SWASH_COMMAND_DEG, generalized_plant
+from hydrocomp.design.robust.analysis import closed_form_measures, lft_measures, mu_upper_bound
+from hydrocomp.design.robust.synthesis import (
+    ANALYSIS_SPEC,
+    MAX_SWASH_COMMAND_DEG,
+    generalized_plant,
+)
 
 CASES = ["velocity_multiplicative", "velocity_additive", "position_multiplicative",
          "position_additive"]
@@ -59,7 +63,7 @@ def test_robust_stability_is_borne_out_by_the_plant_set(designs):
     |w_P S_p| <= |w_P S| / (1 - RS) at every frequency."""
     import control as ct
 
-    from hydrocomp.robust.analysis import loop_responses, perturbed_stability
+    from hydrocomp.design.robust.analysis import loop_responses, perturbed_stability
 
     checked = 0
     for d in designs.values():

@@ -7,7 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from hydrocomp.robust.study import add_arguments, run, run_robust_study
+pytest.importorskip("control")
+pytest.importorskip("slycot")
+
+from hydrocomp.library.robust_study import add_arguments, run, run_robust_study
 
 
 def test_robust_controllers_run_the_restricted_cycle(cycle_runs):
@@ -25,7 +28,7 @@ def test_robust_controllers_run_the_restricted_cycle(cycle_runs):
 
 
 def test_summary_json(designs, cycle_runs, tmp_path, monkeypatch):
-    import hydrocomp.robust.study as study
+    import hydrocomp.library.robust_study as study
 
     monkeypatch.setattr(study, "cycle_comparison", lambda d: cycle_runs)
     summary = run_robust_study(tmp_path, designs=designs, plots=False)

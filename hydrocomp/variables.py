@@ -1,0 +1,73 @@
+"""Symbols of the equations: time, derivatives, variables and equations.
+
+These are the vocabulary that ports and components share; they know nothing of either
+beyond the owner each variable or equation records for its name and its error messages.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import casadi as ca
+
+if TYPE_CHECKING:
+    from .component import Component
+
+#: The independent variable, time [s]. Components that depend on time use this symbol.
+time = ca.SX.sym("time")
+
+# Derivative symbols, keyed by the element hash of the differentiated variable's symbol.
+_DERIVATIVES: dict[int, tuple[ca.SX, ca.SX]] = {}
+
+
+def der(x: ca.SX) -> ca.SX:
+    """The time derivative of the variable `x`, for use in equations."""
+    if not (x.is_symbolic() and x.is_scalar()):
+        raise TypeError(f"der() takes a scalar variable, got the expression {x}")
+    key = x.element_hash()
+    if key not in _DERIVATIVES:
+        _DERIVATIVES[key] = (x, ca.SX.sym(f"der({x.name()})"))
+    return _DERIVATIVES[key][1]
+
+
+def derivative_symbol(x: ca.SX) -> ca.SX | None:
+    """The derivative symbol of `x` if `der(x)` has been used, else None."""
+    entry = _DERIVATIVES.get(x.element_hash())
+    return entry[1] if entry else None
+
+
+@dataclass(eq=False)
+class Variable:
+    """A scalar unknown of a component (or of a port)."""
+
+    name: str
+    sym: ca.SX
+    unit: str = ""
+    description: str = ""
+    start: float = 0.0
+    nominal: float = 1.0
+    owner: Component | None = None
+    is_flow: bool = False
+    min: float = -math.inf
+    max: float = math.inf
+
+    @property
+    def path(self) -> str:
+        prefix = self.owner.path if self.owner is not None else ""
+        return f"{prefix}.{self.name}" if prefix else self.name
+
+
+@dataclass(eq=False)
+class Equation:
+    """A residual ``0 == residual`` and where it came from."""
+
+    residual: ca.SX
+    owner: Component | None
+    label: str
+
+    @property
+    def origin(self) -> str:
+        where = self.owner.path if self.owner is not None and self.owner.path else "<top>"
+        return f"{where}: {self.label}"

@@ -1,0 +1,6 @@
+"""The robust-design tests need python-control and slycot (the ``robust`` extra)."""
+
+import pytest
+
+pytest.importorskip("control")
+pytest.importorskip("slycot")
