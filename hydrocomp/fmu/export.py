@@ -1,3 +1,5 @@
+# One module on purpose: writing, compiling and packaging an FMU is one linear pipeline of
+# private steps sharing the variable layout; a quarter of the file is this docstring.
 """Export a compiled hydrocomp model as a Functional Mock-up Unit (FMI 2.0 or 3.0).
 
 Model exchange leaves integration to the importer: the FMU gives dx/dt, the outputs,
@@ -89,6 +91,11 @@ _HEADERS = {
     "2.0": ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
     "3.0": ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
 }
+#: C sources of the FMU wrapper (see templates/hc_instance.h): the shared core, then the API
+#: layer of the FMI version, the only one compiled and shipped
+_CORE_SOURCES = ("hc_fmu.c", "hc_me.c", "hc_state.c", "hc_cosim.c", "hc_solver.c")
+_API_SOURCES = {"2.0": ("hc_fmi2.c",), "3.0": ("hc_fmi3.c", "hc_fmi3_unsupported.c")}
+_TEMPLATE_HEADERS = ("hc_instance.h", "hc_solver.h")
 _MAX_STEPS = 1_000_000
 _FIXED_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
@@ -408,6 +415,11 @@ def _config_header(interface: FmuInterface, fmi_version: str, code: GeneratedCod
 # writing, compiling, packaging
 
 
+def _wrapper_sources(fmi_version: str) -> tuple[str, ...]:
+    """The template C files compiled into an FMU of `fmi_version`."""
+    return _CORE_SOURCES + _API_SOURCES[fmi_version]
+
+
 def _fmpy_headers() -> Path:
     import fmpy
 
@@ -450,14 +462,14 @@ def write_sources(model: Any, directory: str | os.PathLike[str], fmi_version: st
     variables = _variables(model, eq, co_simulation, tolerance, max_step,
                            dict(start_values or {}))
     code = generate_c(eq, identifier)
-    sources = ["hc_fmu.c", "hc_solver.c", f"{identifier}_model.c"]
+    sources = [*_wrapper_sources(version), f"{identifier}_model.c"]
     digest = hashlib.sha256()
     digest.update(code.source.encode())
     digest.update(repr([(v.name, v.value_reference, v.start, v.causality, v.unit)
                         for v in variables]).encode())
     digest.update(f"{version}{kind}{scheme}".encode())
-    digest.update((_TEMPLATES / "hc_fmu.c").read_bytes())
-    digest.update((_TEMPLATES / "hc_solver.c").read_bytes())
+    for template in sorted(_TEMPLATES.glob("*.[ch]")):
+        digest.update(template.read_bytes())
     token = "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=4)) + "}"
     interface = FmuInterface(
         model_name=model.name, model_identifier=identifier, token=token,
@@ -474,7 +486,7 @@ def write_sources(model: Any, directory: str | os.PathLike[str], fmi_version: st
     headers = _fmpy_headers()
     for name in _HEADERS[version]:
         shutil.copyfile(headers / name, src / name)
-    for name in ("hc_fmu.c", "hc_solver.c", "hc_solver.h"):
+    for name in (*_wrapper_sources(version), *_TEMPLATE_HEADERS):
         shutil.copyfile(_TEMPLATES / name, src / name)
     (src / f"{identifier}_model.c").write_text(code.source)
     (src / f"{identifier}_model.h").write_text(code.header)
@@ -532,7 +544,7 @@ def compile_binary(directory: str | os.PathLike[str], compiler: str | None = Non
     if identifier is None:
         raise FmuExportError(f"{directory}/modelDescription.xml names no modelIdentifier")
     src = directory / "sources"
-    sources = ["hc_fmu.c", "hc_solver.c", f"{identifier}_model.c"]
+    sources = [*_wrapper_sources(version), f"{identifier}_model.c"]
     out_dir = directory / "binaries" / _platform_directory(version)
     out_dir.mkdir(parents=True, exist_ok=True)
     binary = out_dir / f"{identifier}{fmpy.sharedLibraryExtension}"

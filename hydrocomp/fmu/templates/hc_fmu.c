@@ -282,7 +282,7 @@ static void set_real(Instance *c, unsigned vr, double value)
 }
 
 int hc_get_reals(Instance *c, const char *function, const unsigned *vr, size_t n,
-                     double *values)
+                 double *values)
 {
     size_t i;
     int status;
@@ -300,7 +300,7 @@ int hc_get_reals(Instance *c, const char *function, const unsigned *vr, size_t n
 
 /* All values are checked before any is written, so a rejected call changes nothing. */
 int hc_set_reals(Instance *c, const char *function, const unsigned *vr, size_t n,
-                     const double *values)
+                 const double *values)
 {
     size_t i;
     CHECK(c, function, M_SET);
@@ -340,7 +340,7 @@ int hc_not_supported(Instance *c, const char *function)
  */
 
 Instance *hc_instantiate(const char *name, int kind, const char *token,
-                             void (*report)(void *, const char *), void *report_context)
+                         void (*report)(void *, const char *), void *report_context)
 {
     Instance *c;
     size_t length;
@@ -426,7 +426,7 @@ int hc_set_debug_logging(Instance *c, int on, size_t n, const char *const catego
 }
 
 int hc_enter_initialization(Instance *c, const char *function, int tolerance_defined,
-                                double tolerance, double start_time)
+                            double tolerance, double start_time)
 {
     CHECK(c, function, M_INST);
     if (!isfinite(start_time)) {

@@ -1,0 +1,175 @@
+/*
+ * Model exchange functions of a hydrocomp FMU (time, continuous states, derivatives,
+ * nominals, event indicators) and directional derivatives.
+ */
+#include "hc_instance.h"
+
+#include <math.h>
+#include <string.h>
+
+/* ------------------------------------------------------------------------------------------
+ * model exchange
+ */
+
+int hc_check_me(Instance *c, const char *function, unsigned modes)
+{
+    if (!hc_allowed(c, function, modes)) {
+        return ST_ERROR;
+    }
+    if (c->kind != KIND_ME) {
+        return hc_fail(c, "%s is a model exchange function; this is a co-simulation instance",
+                       function);
+    }
+    return ST_OK;
+}
+
+int hc_set_time(Instance *c, const char *function, double time)
+{
+    if (hc_check_me(c, function, M_EVENT | M_CONT) != ST_OK) {
+        return ST_ERROR;
+    }
+    if (!isfinite(time)) {
+        return hc_fail(c, "%s: time %g is not finite", function, time);
+    }
+    c->v.time = time;
+    hc_invalidate(c);
+    return ST_OK;
+}
+
+int hc_set_states(Instance *c, const char *function, const double *x, size_t n)
+{
+    size_t i;
+    if (hc_check_me(c, function, M_EVENT | M_CONT) != ST_OK) {
+        return ST_ERROR;
+    }
+    if (n != HC_NX || (n > 0 && x == NULL)) {
+        return hc_fail(c, "%s: expected %d states, got %lu", function, HC_NX, (unsigned long)n);
+    }
+    for (i = 0; i < n; i++) {
+        if (!isfinite(x[i])) {
+            return hc_fail(c, "%s: state %s = %g rejected, values must be finite", function,
+                           hc_names[VR_X + i], x[i]);
+        }
+    }
+    for (i = 0; i < n; i++) {
+        c->v.x[i] = x[i];
+    }
+    hc_invalidate(c);
+    return ST_OK;
+}
+
+int hc_get_states(Instance *c, const char *function, double *x, size_t n)
+{
+    size_t i;
+    if (hc_check_me(c, function, M_INIT | M_EVENT | M_CONT | M_TERM | M_ERR) != ST_OK) {
+        return ST_ERROR;
+    }
+    if (n != HC_NX || (n > 0 && x == NULL)) {
+        return hc_fail(c, "%s: expected %d states, got %lu", function, HC_NX, (unsigned long)n);
+    }
+    for (i = 0; i < n; i++) {
+        x[i] = c->v.x[i];
+    }
+    return ST_OK;
+}
+
+int hc_get_derivatives(Instance *c, const char *function, double *dx, size_t n)
+{
+    size_t i;
+    int status;
+    if (hc_check_me(c, function, M_INIT | M_EVENT | M_CONT | M_TERM | M_ERR) != ST_OK) {
+        return ST_ERROR;
+    }
+    if (n != HC_NX || (n > 0 && dx == NULL)) {
+        return hc_fail(c, "%s: expected %d derivatives, got %lu", function, HC_NX,
+                       (unsigned long)n);
+    }
+    if ((status = hc_update_derivatives(c)) != ST_OK) {
+        return status;
+    }
+    for (i = 0; i < n; i++) {
+        dx[i] = c->dx[i];
+    }
+    return ST_OK;
+}
+
+int hc_get_nominals(Instance *c, const char *function, double *nominals, size_t n)
+{
+    size_t i;
+    if (hc_check_me(c, function, M_ANY) != ST_OK) {
+        return ST_ERROR;
+    }
+    if (n != HC_NX || (n > 0 && nominals == NULL)) {
+        return hc_fail(c, "%s: expected %d states, got %lu", function, HC_NX, (unsigned long)n);
+    }
+    for (i = 0; i < n; i++) {
+        nominals[i] = hc_nominal[i];
+    }
+    return ST_OK;
+}
+
+int hc_get_event_indicators(Instance *c, const char *function, size_t n)
+{
+    if (hc_check_me(c, function, M_INIT | M_EVENT | M_CONT | M_TERM | M_ERR) != ST_OK) {
+        return ST_ERROR;
+    }
+    if (n != 0) {
+        return hc_fail(c, "%s: the FMU has no event indicators, got %lu", function,
+                       (unsigned long)n);
+    }
+    return ST_OK;
+}
+
+/* ------------------------------------------------------------------------------------------
+ * directional derivatives
+ */
+
+/* d(unknowns)/d(knowns) * seed; knowns are states and inputs, unknowns derivatives and
+ * outputs. */
+int hc_directional_derivative(Instance *c, const char *function, const unsigned *unknowns,
+                              size_t n_unknowns, const unsigned *knowns, size_t n_knowns,
+                              const double *seed, double *sensitivity)
+{
+    size_t i;
+    CHECK(c, function, M_INIT | M_EVENT | M_CONT | M_STEP | M_TERM | M_ERR);
+    if ((n_unknowns > 0 && (unknowns == NULL || sensitivity == NULL)) ||
+        (n_knowns > 0 && (knowns == NULL || seed == NULL))) {
+        return hc_fail(c, "%s: null argument", function);
+    }
+    memset(c->seed_x, 0, sizeof(c->seed_x));
+    memset(c->seed_u, 0, sizeof(c->seed_u));
+    for (i = 0; i < n_knowns; i++) {
+        unsigned vr = knowns[i];
+        if (IN_X(vr)) {
+            c->seed_x[vr - VR_X] += seed[i];
+        } else if (IN_U(vr)) {
+            c->seed_u[vr - VR_U] += seed[i];
+        } else {
+            return hc_fail(c, "%s: known %u is neither a state nor an input", function, vr);
+        }
+    }
+    for (i = 0; i < n_unknowns; i++) {
+        unsigned vr = unknowns[i];
+        if (!(IN_DX(vr) || IN_Y(vr))) {
+            return hc_fail(c, "%s: unknown %u is neither a state derivative nor an output",
+                           function, vr);
+        }
+    }
+    hc_set_arguments(c, c->v.time, c->v.x);
+    c->arg[4] = c->seed_x;
+    c->arg[5] = c->seed_u;
+    c->res[0] = c->sens_x;
+    c->res[1] = c->sens_y;
+    if (HC_FUNCTION_FWD(c->arg, c->res, c->iw, c->w, 0) != 0) {
+        return hc_fail(c, "%s: evaluation failed", function);
+    }
+    for (i = 0; i < n_unknowns; i++) {
+        unsigned vr = unknowns[i];
+        if (IN_DX(vr)) {
+            sensitivity[i] = c->sens_x[vr - VR_DX];
+        } else if (IN_Y(vr)) {
+            sensitivity[i] = c->sens_y[vr - VR_Y];
+        }
+    }
+    return ST_OK;
+}
