@@ -44,7 +44,8 @@ from ..component import Component
 from ..errors import SimulationError
 from ..model import Model
 from ..simulate import InputSpec, SimulationResult, _Signal, consistent_algebraics
-from .importer import FMULog, FMUSignal, UnpackedFMU, call_error, free_instance, instantiate
+from .description import FMUSignal, UnpackedFMU
+from .instance import FMULog, call_error, free_instance, instantiate
 
 __all__ = ["cosimulate"]
 

@@ -41,8 +41,10 @@ import numpy as np
 from ..component import TimeTable
 from ..errors import HydrocompError
 from ..simulate import InputSpec, simulate
-from .cli import parse_assignment
-from .importer import FMUImportError, UnpackedFMU
+from .archive import FMUImportError
+from .cli import load_model, parse_assignment
+from .codegen import FmuExportError
+from .description import UnpackedFMU
 
 __all__ = ["CrossCheckReport", "SignalDeviation", "add_arguments", "cross_check", "run"]
 
@@ -298,9 +300,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the check; 0 when it passes, 1 when a tolerance is exceeded, 2 on errors."""
-    from .cli import load_model
-    from .codegen import FmuExportError
-
     try:
         model = load_model(args.model)
         report = cross_check(model, args.fmu, dict(args.input), args.t_end, dt=args.dt,

@@ -1,0 +1,233 @@
+"""An FMU unzipped into a private folder and its model description as hydrocomp reads it.
+
+`UnpackedFMU` checks the FMI version, reads ``modelDescription.xml`` with FMPy and sorts the
+real scalar variables into states (with their derivatives), inputs, outputs and parameters
+(`FMUSignal`s); it also answers which interface and binary the FMU has and the declared
+dependencies of derivatives and outputs.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import tempfile
+import weakref
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .archive import FMUImportError, extract_fmu
+
+__all__ = ["SUPPORTED_VERSIONS", "FMUSignal", "UnpackedFMU"]
+
+SUPPORTED_VERSIONS = ("2.0", "3.0")
+_REAL_TYPES = ("Real", "Float64", "Float32")
+
+
+@dataclass(frozen=True)
+class FMUSignal:
+    """One real scalar variable of an FMU: name, value reference and documentation."""
+
+    name: str
+    value_reference: int
+    causality: str
+    variability: str
+    start: float | None
+    unit: str = ""
+    description: str = ""
+    min: float = -math.inf
+    max: float = math.inf
+    nominal: float = 1.0
+
+
+def _float(value: Any, default: float) -> float:
+    if value is None or value == "":
+        return default
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return default
+
+
+def _signal(variable: Any) -> FMUSignal:
+    unit = variable.unit or (variable.declaredType.unit if variable.declaredType else "")
+    nominal = _float(variable.nominal, 1.0)
+    return FMUSignal(
+        name=variable.name, value_reference=int(variable.valueReference),
+        causality=variable.causality or "local", variability=variable.variability or "",
+        start=None if variable.start in (None, "") else _float(variable.start, 0.0),
+        unit=unit or "", description=variable.description or "",
+        min=_float(variable.min, -math.inf), max=_float(variable.max, math.inf),
+        nominal=nominal if nominal > 0 and math.isfinite(nominal) else 1.0,
+    )
+
+
+def _remove(directory: str) -> None:
+    shutil.rmtree(directory, ignore_errors=True)
+
+
+class UnpackedFMU:
+    """An FMU unzipped into a private temporary folder, with its model description checked.
+
+    The folder is removed by `close` (also when used as a context manager), when the object
+    is garbage collected, at interpreter exit, and at once when the checks fail.
+
+    Attributes:
+        path: the FMU file.
+        directory: the temporary folder.
+        description: the model description (`fmpy.model_description.ModelDescription`).
+        fmi_version: '2.0' or '3.0'.
+        states, inputs, outputs, parameters: the real variables of each kind
+            (`FMUSignal`s), states in the order of the continuous-state vector.
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        self.label = self.path.name
+        self.directory = Path(tempfile.mkdtemp(prefix="hydrocomp_import_"))
+        self._finalizer = weakref.finalize(self, _remove, str(self.directory))
+        try:
+            extract_fmu(self.path, self.directory)
+            self.fmi_version = self._check_version()
+            self.description = self._read_description()
+            self._collect()
+        except BaseException:
+            self.close()
+            raise
+
+    # -------------------------------------------------------------------- checks
+    def error(self, problem: str) -> FMUImportError:
+        """An `FMUImportError` naming this FMU."""
+        return FMUImportError(f"FMU {self.label!r}: {problem}")
+
+    def _check_version(self) -> str:
+        xml_path = self.directory / "modelDescription.xml"
+        if not xml_path.is_file():
+            raise self.error("has no modelDescription.xml at the top of the archive")
+        try:
+            root = ET.parse(xml_path).getroot()
+        except ET.ParseError as error:
+            raise self.error(f"malformed modelDescription.xml: {error}") from None
+        if root.tag != "fmiModelDescription":
+            raise self.error(f"malformed modelDescription.xml: the root element is "
+                             f"<{root.tag}>, not <fmiModelDescription>")
+        self._interfaces = {tag: dict(element.attrib) for tag in ("ModelExchange",
+                                                                  "CoSimulation")
+                            if (element := root.find(tag)) is not None}
+        version = root.get("fmiVersion")
+        if version is None:
+            raise self.error("malformed modelDescription.xml: no fmiVersion attribute")
+        major = version.split(".")[0]
+        for supported in SUPPORTED_VERSIONS:
+            if major == supported.split(".")[0] and major != "1":
+                return supported
+        raise self.error(f"FMI version {version!r} is not supported; hydrocomp imports FMI "
+                         f"{' and '.join(SUPPORTED_VERSIONS)}")
+
+    def _read_description(self) -> Any:
+        import fmpy
+
+        try:
+            return fmpy.read_model_description(str(self.directory), validate=False)
+        except Exception as error:  # fmpy raises plain Exceptions for broken descriptions
+            text = str(error).strip().splitlines()
+            raise self.error(f"malformed modelDescription.xml: "
+                             f"{text[0] if text else type(error).__name__}") from None
+
+    def _collect(self) -> None:
+        md = self.description
+        self.states: list[FMUSignal] = []
+        self.derivatives: list[FMUSignal] = []
+        for unknown in md.derivatives:
+            state = unknown.variable.derivative
+            if state is None:
+                raise self.error(f"malformed modelDescription.xml: the derivative "
+                                 f"{unknown.variable.name!r} names no state")
+            self.states.append(_signal(state))
+            self.derivatives.append(_signal(unknown.variable))
+        real = [v for v in md.modelVariables if v.type in _REAL_TYPES
+                and not (v.dimensions or [])]
+        self.inputs = [_signal(v) for v in real if v.causality == "input"]
+        self.outputs = [_signal(v) for v in real if v.causality == "output"]
+        self.parameters = [_signal(v) for v in real if v.causality == "parameter"
+                           and v.variability in ("fixed", "tunable")]
+        self._dependencies = {unknown.variable.name: unknown.dependencies
+                              for unknown in list(md.derivatives) + list(md.outputs)}
+
+    def require(self, kind: str) -> str:
+        """Check that the FMU has the interface `kind` ('me' or 'cs') and its binary for
+        this platform; return the model identifier."""
+        import fmpy
+
+        md = self.description
+        interface = md.modelExchange if kind == "me" else md.coSimulation
+        if interface is None:
+            what = "model-exchange" if kind == "me" else "co-simulation"
+            hint = ("; a co-simulation FMU is stepped by hydrocomp.fmu.cosimulate"
+                    if kind == "me" else "; import it with FMUComponent instead")
+            raise self.error(f"has no {what} interface{hint}")
+        identifier = interface.modelIdentifier
+        platform = fmpy.platform if self.fmi_version == "2.0" else fmpy.platform_tuple
+        binary = (self.directory / "binaries" / platform
+                  / f"{identifier}{fmpy.sharedLibraryExtension}")
+        if not binary.is_file():
+            present = sorted(p.name for p in (self.directory / "binaries").glob("*")
+                             if p.is_dir()) if (self.directory / "binaries").is_dir() else []
+            has = f"it has binaries for {', '.join(present)}" if present else \
+                "it has no binaries at all (a source-only FMU: compile it first)"
+            raise self.error(f"has no binary for this platform ({platform}): expected "
+                             f"binaries/{platform}/{binary.name}; {has}")
+        return identifier
+
+    def provides_directional_derivatives(self, kind: str) -> bool:
+        """Whether the interface `kind` ('me' or 'cs') declares directional derivatives."""
+        attributes = self._interfaces.get("ModelExchange" if kind == "me" else "CoSimulation",
+                                          {})
+        key = ("providesDirectionalDerivative" if self.fmi_version == "2.0"
+               else "providesDirectionalDerivatives")
+        return attributes.get(key, "false") in ("true", "1")
+
+    def dependencies(self, name: str) -> list[str] | None:
+        """Names of the states and inputs the derivative or output `name` depends on (None:
+        not declared, meaning all of them)."""
+        deps = self._dependencies.get(name)
+        return None if deps is None else [d.name for d in deps]
+
+    def signal(self, name: str, causality: str | None = None) -> FMUSignal:
+        """The real variable `name` (of the given causality), or an error listing the
+        candidates."""
+        groups = {"input": self.inputs, "output": self.outputs, "parameter": self.parameters,
+                  "local": self.states}
+        pool = groups[causality] if causality else [
+            v for g in groups.values() for v in g]
+        for v in pool:
+            if v.name == name:
+                return v
+        import difflib
+
+        names = [v.name for v in pool]
+        close = difflib.get_close_matches(name, names, n=3)
+        hint = f"; did you mean {', '.join(close)}?" if close else \
+            f"; it has {', '.join(names) if names else 'none'}"
+        kind = f"real {causality}" if causality else "real variable"
+        raise self.error(f"has no {kind} {name!r}{hint}")
+
+    # -------------------------------------------------------------------- lifetime
+    def close(self) -> None:
+        """Remove the temporary folder."""
+        self._finalizer()
+
+    @property
+    def closed(self) -> bool:
+        return not self._finalizer.alive
+
+    def __enter__(self) -> UnpackedFMU:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"<UnpackedFMU {self.label!r} (FMI {getattr(self, 'fmi_version', '?')})>"
