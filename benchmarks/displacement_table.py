@@ -28,12 +28,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from hydrocomp.design.displacement import DisplacementOptimizer  # noqa: E402
+from hydrocomp.design.transmission import thesis_style_sweep  # noqa: E402
 from hydrocomp.library.displacement_study import (  # noqa: E402
     TABLE_3_SPEED_RATIOS,
     TABLE_3_TORQUES,
 )
-from hydrocomp.design.displacement import (DisplacementOptimizer)  # noqa: E402
-from hydrocomp.design.transmission import (thesis_style_sweep)  # noqa: E402
 
 TARGET_RATIO = 20.0
 

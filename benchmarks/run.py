@@ -261,7 +261,7 @@ def table_benchmark(rows: list[str], quick: bool) -> None:
         rows.append(f"## 2. Optimal-displacement table\n\nskipped: {exc}\n")
         return
     from hydrocomp.design.lookup import TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES
-    from hydrocomp.design.transmission import (SteadyTransmission)
+    from hydrocomp.design.transmission import SteadyTransmission
 
     result = compare(quick=quick)
     # Same work: the NLP optimum is at least as efficient as the sweep's, on the same model.
