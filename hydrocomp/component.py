@@ -31,8 +31,9 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from .errors import ConnectError, ParameterError
+from .errors import ConnectError, ParameterError, UnitError
 from .ports import Port, RealInput, RealOutput, SignalPort
+from .units import check_unit, compatible, si_unit_of, to_si, unit_text
 
 # der, derivative_symbol and time are re-exported: components write their equations with them.
 from .variables import Equation, Variable, der, derivative_symbol, time
@@ -54,12 +55,24 @@ def register_compiler(compiler: Callable[..., Model]) -> None:
     global _COMPILER
     _COMPILER = compiler
 
+
+def check_name(name: Any, what: str) -> str:
+    """A component or port name must be an identifier: it becomes an attribute and one level
+    of the hierarchical names (``"a.b"`` would be read as two levels)."""
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ValueError(
+            f"{what} name {name!r} is not valid: use letters, digits and underscores, not "
+            f"starting with a digit (a '.' separates levels of the hierarchy)")
+    return name
+
+
 class Parameter:
     """A numeric, symbolic parameter declared on a component class.
 
     Args:
         default: value used when the component is built without one [unit].
-        unit: SI unit, for documentation and FMU export.
+        unit: SI unit (pint syntax with FMI spelling: "m3/s", "N.m"); checked when the
+            component class is defined. Values may be given as quantities ("350 bar").
         description: what the parameter is.
         min, max: valid range; a value outside it raises `ParameterError` at construction and
             when overridden at simulation time.
@@ -71,9 +84,9 @@ class Parameter:
                  min: float = -math.inf, max: float = math.inf,
                  min_inclusive: bool = True, max_inclusive: bool = True,
                  allow_infinite: bool = False) -> None:
-        self.default = float(default)
-        self.allow_infinite = allow_infinite
         self.unit = unit
+        self.default = float(to_si(default, unit, f"default of a parameter [{unit}]"))
+        self.allow_infinite = allow_infinite
         self.description = description
         self.min = float(min)
         self.max = float(max)
@@ -95,12 +108,27 @@ class Parameter:
             f"constructor or override it at simulation time"
         )
 
-    def validate(self, value: float, where: str) -> float:
+    def __repr__(self) -> str:
+        unit = f" [{self.unit}]" if self.unit else ""
+        text = f" {self.description!r}" if self.description else ""
+        return f"Parameter {self.name or '?'} = {self.default:g}{unit} in {self.range_text()}{text}"
+
+    def validate(self, value: Any, where: str) -> float:
+        """`value` (a number in SI units, or a quantity such as "350 bar") as a float in the
+        declared unit, checked against the range."""
+        if isinstance(value, bool):  # True is an int to Python, never a physical value
+            raise ParameterError(
+                f"{where}: parameter {self.name!r} must be a number [{self.unit}], got "
+                f"{value!r}")
         try:
+            value = to_si(value, self.unit, f"{where}: parameter {self.name!r}")
             value = float(value)
+        except UnitError as exc:
+            raise ParameterError(str(exc)) from None
         except (TypeError, ValueError):
             raise ParameterError(
-                f"{where}: parameter {self.name!r} must be a number, got {value!r}"
+                f"{where}: parameter {self.name!r} must be a number [{self.unit}], got "
+                f"{value!r}"
             ) from None
         low_ok = value >= self.min if self.min_inclusive else value > self.min
         high_ok = value <= self.max if self.max_inclusive else value < self.max
@@ -144,10 +172,14 @@ class TimeTable:
     times: np.ndarray
     values: np.ndarray
     interpolation: str = "linear"
+    #: SI unit of the values when they were given as a quantity ("" for bare numbers).
+    unit: str = ""
 
     def __post_init__(self) -> None:
-        times = np.asarray(self.times, dtype=float).ravel()
-        values = np.asarray(self.values, dtype=float).ravel()
+        times = np.asarray(to_si(self.times, "s", "time table times"), dtype=float).ravel()
+        raw, unit = si_unit_of(self.values)
+        values = np.asarray(raw, dtype=float).ravel()
+        object.__setattr__(self, "unit", self.unit or unit)
         if times.size != values.size or times.size == 0:
             raise ValueError(
                 f"time table needs equally many times and values, got {times.size} and "
@@ -228,8 +260,17 @@ class Component:
     Keyword arguments of the constructor set parameter values.
     """
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        # Units are data: a unit pint cannot read is an error when the class is defined.
+        for key, value in vars(cls).items():
+            if isinstance(value, Parameter):
+                check_unit(value.unit, f"{cls.__name__}.{key}")
+
     def __init__(self, name: str | None = None, **parameters: float) -> None:
         object.__setattr__(self, "_initialising", True)
+        if name is not None:
+            check_name(name, f"{type(self).__name__}")
         self.name = name
         self.parent: Component | None = None
         self._parameters: dict[str, ParameterValue] = {}
@@ -295,6 +336,7 @@ class Component:
             cname = name or comp.name
             if not cname:
                 raise ValueError(f"{self.describe()}: a sub-component needs a name: {comp!r}")
+            check_name(cname, f"{self.describe()}: sub-component")
             if comp.parent is not None:
                 raise ValueError(
                     f"{comp.describe()} is already part of {comp.parent.describe()}")
@@ -318,28 +360,42 @@ class Component:
         otherwise a guess for initialization."""
         if name in self._variables or name in self._ports:
             raise ValueError(f"{self.describe()}: variable {name!r} is declared twice")
+        check_unit(unit, f"{self.describe()}: variable {name!r}")
         if not nominal or not math.isfinite(nominal):
             raise ValueError(f"{self.describe()}: variable {name!r} needs a finite, non-zero "
                              f"nominal value, got {nominal!r}")
         var = Variable(name=name, sym=ca.SX.sym(name), unit=unit, description=description,
-                       start=float(start), nominal=abs(float(nominal)), owner=self,
+                       start=float(to_si(start, unit, f"{self.describe()}: start of {name!r}")),
+                       nominal=abs(float(nominal)), owner=self,
                        min=min, max=max)
         self._variables[name] = var
         return var.sym
 
     state = variable
 
-    def input(self, name: str, *, unit: str = "1", description: str = "",
-              start: float = 0.0, nominal: float = 1.0) -> ca.SX:
-        """Declare a signal input port called `name` and return its value symbol."""
-        port = RealInput(description, unit=unit, start=start, nominal=nominal)
+    def input(self, name: str, *, unit: str = "", description: str = "",
+              start: float = 0.0, nominal: float = 1.0, min: float = -math.inf,
+              max: float = math.inf) -> ca.SX:
+        """Declare a signal input port called `name` and return its value symbol.
+
+        `unit` "" leaves the unit unspecified (generic blocks: any signal may drive it);
+        "1" is dimensionless. [`min`, `max`] is the input's valid range: `simulate` and an
+        exported FMU refuse values outside it.
+        """
+        check_unit(unit, f"{self.describe()}: input {name!r}")
+        port = RealInput(description, unit=unit, start=start, nominal=nominal, min=min,
+                         max=max)
         setattr(self, name, port)
         return port.value
 
-    def output(self, name: str, expression: Any, *, unit: str = "1", description: str = "",
-               nominal: float = 1.0) -> ca.SX:
-        """Declare a signal output port `name` whose value is `expression`."""
-        port = RealOutput(description, unit=unit, nominal=nominal)
+    def output(self, name: str, expression: Any, *, unit: str = "", description: str = "",
+               nominal: float = 1.0, min: float = -math.inf,
+               max: float = math.inf) -> ca.SX:
+        """Declare a signal output port `name` whose value is `expression`. [`min`, `max`] is
+        its physical range (a loss power >= 0, an efficiency in [0, 1]): a simulated value
+        outside it is a warning on the result (see `hydrocomp.monitors`)."""
+        check_unit(unit, f"{self.describe()}: output {name!r}")
+        port = RealOutput(description, unit=unit, nominal=nominal, min=min, max=max)
         setattr(self, name, port)
         self.equation(port.value == expression, label=f"{name} = output")
         self._output_names.append(name)
@@ -350,6 +406,9 @@ class Component:
         """A signal given by a time table, for sources. The simulator feeds it segment by
         segment and restarts the integrator at its breakpoints; code generation uses its
         closed form."""
+        if table.unit and not compatible(table.unit, unit):
+            raise UnitError(f"{self.describe()}: time table {name!r} {unit_text(unit)} was "
+                            f"given values in [{table.unit}], a different dimension")
         sym = self.variable(name, unit=unit, description=description or "time table value",
                             start=float(table(0.0)))
         self._tables.append(TableSignal(self._variables[name], table))
@@ -400,14 +459,36 @@ class Component:
                     f"({type(other).__name__}, {other.domain}): ports of different domains"
                 )
         if isinstance(first, SignalPort):
-            drivers = [p for p in ports if self._drives(p)]
-            if len(drivers) > 1:
-                names = ", ".join(p.path for p in drivers)
-                raise ConnectError(
-                    f"{self.describe()}: a signal connection has one driver, got several: "
-                    f"{names}"
-                )
+            self._check_signal_connection(ports)
         self._connections.append(tuple(ports))
+
+    def _check_signal_connection(self, ports: Sequence[Port]) -> None:
+        """Units of a signal connection must agree, and the whole connection set (this call
+        and earlier ones sharing a port) must have one driver."""
+        declared = [p for p in ports if p.unit]
+        for a in declared:
+            for b in declared:
+                if not compatible(a.unit, b.unit):
+                    raise ConnectError(
+                        f"{self.describe()}: cannot connect {a.path} {unit_text(a.unit)} to "
+                        f"{b.path} {unit_text(b.unit)}: the units have different dimensions; "
+                        f"put a Gain (or another conversion block) between them")
+        members = {id(p): p for p in ports}
+        grown = True
+        while grown:  # the connection set through earlier connect() calls
+            grown = False
+            for conn in self._connections:
+                if any(id(p) in members for p in conn) and not all(
+                        id(p) in members for p in conn):
+                    members.update({id(p): p for p in conn})
+                    grown = True
+        drivers = [p for p in members.values() if self._drives(p)]
+        if len(drivers) > 1:
+            driven = [p.path for p in members.values() if not self._drives(p)]
+            raise ConnectError(
+                f"{self.describe()}: signal input {', '.join(driven) or '?'} would be driven "
+                f"by several outputs ({', '.join(p.path for p in drivers)}); a signal has "
+                f"exactly one driver")
 
     def _drives(self, port: Port) -> bool:
         """Whether `port` supplies the value of a signal connection made in `self`."""

@@ -51,3 +51,12 @@ class SimulationError(HydrocompError):
         self.time = time
         self.state = state
         self.result = result
+
+
+class UnitError(HydrocompError, ValueError):
+    """A unit is unknown, or a value's unit does not fit the declared one."""
+
+
+class ArgumentError(HydrocompError, ValueError, TypeError):
+    """An argument of `simulate`, `linearize` or a command is not valid (named in the
+    message with its value)."""

@@ -11,6 +11,7 @@ import numpy as np
 from .component import Component
 from .model import Model
 from .simulate import consistent_algebraics
+from .validation import check_linearize_arguments
 
 
 @dataclass
@@ -65,7 +66,7 @@ def linearize(system: Model | Component, operating_point: Mapping[str, float] | 
         t: time of the operating point [s] (for time-dependent models).
     """
     model = system if isinstance(system, Model) else system.compile()
-    op = dict(operating_point or {})
+    op = check_linearize_arguments(model, operating_point, parameters, t)
     x = model.x0.copy()
     u = model.u0.copy()
     for key, value in op.items():

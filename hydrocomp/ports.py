@@ -18,6 +18,7 @@ controlled, and an angle, where one is wanted, is the integral of a speed (see
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
@@ -38,6 +39,8 @@ class PortField:
     description: str
     start: float = 0.0
     nominal: float = 1.0
+    min: float = -math.inf
+    max: float = math.inf
 
 
 class Port:
@@ -76,6 +79,8 @@ class Port:
                 nominal=field.nominal,
                 owner=owner,
                 is_flow=field in self.flows,
+                min=field.min,
+                max=field.max,
             )
 
     def __getattr__(self, item: str) -> ca.SX:
@@ -95,12 +100,19 @@ class Port:
         return f"{type(self).__name__}({self.path})"
 
 
+#: Standard atmosphere [Pa]: a gauge pressure below minus this is below absolute zero.
+ABSOLUTE_ZERO_GAUGE = 101325.0
+
+
 class HydraulicPort(Port):
     """Hydraulic connector: pressure `p` [Pa] and volume flow `q` [m^3/s], positive into the
     component."""
 
     domain = "hydraulic"
-    potentials = (PortField("p", "Pa", "pressure", start=1.0e5, nominal=1.0e7),)
+    # Pressures are gauge: below -1 standard atmosphere the oil would be at negative absolute
+    # pressure (it cavitates first), which the result monitors report.
+    potentials = (PortField("p", "Pa", "pressure (gauge)", start=1.0e5, nominal=1.0e7,
+                            min=-ABSOLUTE_ZERO_GAUGE),)
     flows = (PortField("q", "m3/s", "volume flow rate into the component", nominal=1.0e-3),)
 
 
@@ -118,16 +130,19 @@ class SignalPort(Port):
 
     domain = "signal"
 
-    def __init__(self, description: str = "", unit: str = "1", start: float = 0.0,
-                 nominal: float = 1.0) -> None:
+    def __init__(self, description: str = "", unit: str = "", start: float = 0.0,
+                 nominal: float = 1.0, min: float = -math.inf,
+                 max: float = math.inf) -> None:
         super().__init__(description)
         self.unit = unit
         self.start = start
         self.nominal = nominal
+        self.min = float(min)
+        self.max = float(max)
 
     def _attach(self, owner: Component, name: str) -> None:
         self.potentials = (PortField("value", self.unit, self.description or name,
-                                     self.start, self.nominal),)
+                                     self.start, self.nominal, self.min, self.max),)
         super()._attach(owner, name)
         # A signal is named by its port alone: "pump.swash_fraction", not "...value".
         self.variables["value"].name = name

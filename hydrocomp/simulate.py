@@ -21,6 +21,7 @@ import numpy as np
 from .component import Component, TimeTable
 from .errors import InitializationError, SimulationError
 from .model import Model
+from .validation import check_simulate_arguments
 
 InputSpec = Union[float, Callable[[float], float], TimeTable]
 
@@ -325,7 +326,8 @@ def simulate(system: Model | Component, t_end: float | None = None, *,
              parameters: Mapping[str, float] | None = None,
              initial: Mapping[str, float] | None = None, rtol: float = 1e-6,
              atol: float = 1e-8, solver: str = "auto", max_step: float | None = None,
-             jit: bool = False, include_breakpoints: bool = False) -> SimulationResult:
+             jit: bool = False, include_breakpoints: bool = False,
+             input_range: str = "error") -> SimulationResult:
     """Simulate a model (or compile and simulate a component) on a time grid.
 
     Args:
@@ -341,6 +343,11 @@ def simulate(system: Model | Component, t_end: float | None = None, *,
         max_step: optional maximum integrator step [s].
         jit: compile the model functions to machine code first (needs a C compiler).
         include_breakpoints: also return the input breakpoints added to the grid.
+        input_range: what a callable input outside its declared range does during the run:
+            "error" (default) or "clip" (with an `InputRangeWarning`). Constant and tabulated
+            inputs outside their range are always refused.
+
+    Values may carry units ("350 bar", "2000 rpm", pint Quantities); bare numbers are SI.
 
     Raises:
         SimulationError: the integrator failed; the error carries the time and state
@@ -348,6 +355,10 @@ def simulate(system: Model | Component, t_end: float | None = None, *,
         InitializationError: no consistent algebraic start values were found.
     """
     model = _as_model(system)
+    inputs, initial = check_simulate_arguments(
+        model, t_end=t_end, t=t, dt=dt, t_start=t_start, inputs=inputs, parameters=parameters,
+        initial=initial, rtol=rtol, atol=atol, solver=solver, max_step=max_step,
+        input_range=input_range)
     wall = _time.perf_counter()
     user_grid = _grid(t_end, t, dt, t_start)
     inputs = dict(inputs or {})

@@ -123,7 +123,8 @@ class PartialMachine(Component):
         self.output("hydraulic_power", self.q * self.dp, unit="W",
                     description="hydraulic power", nominal=1.0e4)
         self.output("loss_power", self.leakage * self.dp + self.friction_torque * self.w,
-                    unit="W", description="power lost to leakage and friction", nominal=1.0e3)
+                    unit="W", description="power lost to leakage and friction", nominal=1.0e3,
+                    min=0.0)
         self.output("swash_angle", self.x * self.max_swash_angle, unit="rad",
                     description="swash plate angle")
 
@@ -219,7 +220,7 @@ class VariableDisplacementPump(PartialPump):
     """
 
     def swash_fraction_signal(self) -> ca.SX:
-        return self.input("swash_fraction", unit="1",
+        return self.input("swash_fraction", unit="1", min=0.0, max=1.0,
                           description="swash fraction alpha/alpha_max in [0, 1]")
 
 
@@ -242,7 +243,7 @@ class VariableDisplacementMotor(PartialMotor):
     """
 
     def swash_fraction_signal(self) -> ca.SX:
-        return self.input("swash_fraction", unit="1",
+        return self.input("swash_fraction", unit="1", min=0.0, max=1.0,
                           description="swash fraction alpha/alpha_max in [0, 1]")
 
 

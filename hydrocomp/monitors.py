@@ -1,0 +1,1 @@
+"""Physical plausibility monitors on a simulation result (placeholder, filled below)."""

@@ -1,0 +1,193 @@
+"""Argument checks of `simulate` and `linearize`: one clear line per bad argument.
+
+Each check names the argument and the value (and the unit where one applies), so that a
+wrong number typed by a user is refused before anything is integrated. Values with a unit
+(``"350 bar"``, a pint Quantity) are converted to the declared SI unit here.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import warnings
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .component import TimeTable
+from .errors import ArgumentError, UnitError
+from .units import compatible, to_si, unit_text
+
+if TYPE_CHECKING:
+    from .model import Model
+
+__all__ = ["InputRangeWarning", "check_linearize_arguments", "check_simulate_arguments",
+           "real_number"]
+
+SOLVERS = ("auto", "cvodes", "idas")
+INPUT_RANGE_OPTIONS = ("error", "clip")
+
+
+class InputRangeWarning(UserWarning):
+    """A callable input left its valid range and was clipped (``input_range="clip"``)."""
+
+
+def real_number(value: Any, argument: str, *, positive: bool = False,
+                non_negative: bool = False, finite: bool = True, unit: str = "") -> float:
+    """`value` as a float, or `ArgumentError` naming `argument`: booleans, strings that are
+    not quantities, NaN and (unless `finite` is False) infinities are refused."""
+    where = f"{argument} [{unit}]" if unit else argument
+    if isinstance(value, bool) or value is None:
+        raise ArgumentError(f"{where} must be a number, got {value!r}")
+    try:
+        number = float(to_si(value, unit, argument) if unit else value)
+    except UnitError as exc:
+        raise ArgumentError(str(exc)) from None
+    except (TypeError, ValueError):
+        raise ArgumentError(f"{where} must be a number, got {value!r}") from None
+    if math.isnan(number) or (finite and math.isinf(number)):
+        raise ArgumentError(f"{where} must be finite, got {value!r}")
+    if positive and not number > 0:
+        raise ArgumentError(f"{where} must be > 0, got {value!r}")
+    if non_negative and not number >= 0:
+        raise ArgumentError(f"{where} must be >= 0, got {value!r}")
+    return number
+
+
+def _range_text(low: float, high: float) -> str:
+    return f"[{low:g}, {high:g}]"
+
+
+def _check_range(name: str, values: np.ndarray, info: Any, what: str) -> None:
+    low, high = info.min, info.max
+    bad = ~((values >= low) & (values <= high))
+    if np.any(bad):
+        value = float(np.asarray(values)[bad][0])
+        raise ArgumentError(
+            f"input {name!r} = {value:g} {unit_text(info.unit)} {what} is outside its valid "
+            f"range {_range_text(low, high)} ({info.description or 'no description'})")
+
+
+def _checked_callable(name: str, func: Callable[[float], Any], info: Any,
+                      mode: str) -> Callable[[float], float]:
+    low, high = info.min, info.max
+    warned: list[bool] = []
+
+    def checked(t: float) -> float:
+        value = real_number(func(t), f"input {name!r} at t = {t:g} s", finite=True)
+        if low <= value <= high:
+            return value
+        if mode == "error":
+            raise ArgumentError(
+                f"input {name!r} = {value:g} {unit_text(info.unit)} at t = {t:g} s is outside "
+                f"its valid range {_range_text(low, high)}; pass input_range='clip' to clip "
+                f"it with a warning")
+        if not warned:
+            warned.append(True)
+            warnings.warn(f"input {name!r} = {value:g} {unit_text(info.unit)} at t = {t:g} s "
+                          f"is outside its valid range {_range_text(low, high)}; clipped",
+                          InputRangeWarning, stacklevel=2)
+        return min(max(value, low), high)
+
+    return checked
+
+
+def _check_input(model: Model, name: str, spec: Any, mode: str) -> Any:
+    info = model.info(name)
+    if isinstance(spec, TimeTable):
+        if spec.unit and not compatible(spec.unit, info.unit):
+            raise ArgumentError(
+                f"input {name!r} {unit_text(info.unit)}: the time table's values are in "
+                f"[{spec.unit}], a different dimension")
+        _check_range(name, spec.values, info, "in its time table")
+        return spec
+    if callable(spec) and not isinstance(spec, (str, numbers.Number)):
+        if math.isinf(info.min) and math.isinf(info.max):
+            return spec
+        return _checked_callable(name, spec, info, mode)
+    value = real_number(spec, f"input {name!r}", unit=info.unit)
+    _check_range(name, np.array([value]), info, "")
+    return value
+
+
+def _check_inputs(model: Model, inputs: Any, mode: str) -> dict[str, Any]:
+    if inputs is None:
+        return {}
+    if not isinstance(inputs, Mapping):
+        raise ArgumentError(f"inputs must be a mapping of input name to value, got {inputs!r}")
+    unknown = [k for k in inputs if k not in model.input_names]
+    if unknown:
+        raise KeyError(f"model {model.name!r} has no input(s) {unknown}; its inputs are "
+                       f"{model.input_names}")
+    return {name: _check_input(model, name, spec, mode) for name, spec in inputs.items()}
+
+
+def _check_initial(model: Model, initial: Any) -> dict[str, float]:
+    if initial is None:
+        return {}
+    if not isinstance(initial, Mapping):
+        raise ArgumentError(f"initial must be a mapping of variable name to value, got "
+                            f"{initial!r}")
+    checked = {}
+    for name, value in initial.items():
+        unit = model.info(name).unit if name in model.observable_names else ""
+        checked[name] = real_number(value, f"initial value of {name!r}", unit=unit)
+    return checked
+
+
+def _check_mapping(value: Any, argument: str) -> None:
+    if value is not None and not isinstance(value, Mapping):
+        raise ArgumentError(f"{argument} must be a mapping of name to value, got {value!r}")
+
+
+def check_simulate_arguments(model: Model, *, t_end: Any, t: Any, dt: Any, t_start: Any,
+                             inputs: Any, parameters: Any, initial: Any, rtol: Any, atol: Any,
+                             solver: Any, max_step: Any, input_range: Any = "error"
+                             ) -> tuple[dict[str, Any], dict[str, float]]:
+    """Check every argument of `simulate`; return the inputs and initial values in SI units
+    (a callable input with a range comes back wrapped in a range check)."""
+    t_start = real_number(t_start, "t_start [s]")
+    if t is not None:
+        try:
+            grid = np.asarray(t, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise ArgumentError(f"the time grid t must be numbers [s], got {t!r}") from None
+        if not np.all(np.isfinite(grid)):
+            raise ArgumentError("the time grid t [s] must be finite")
+    else:
+        if t_end is None:
+            raise ArgumentError("give t_end [s] (or the time grid t)")
+        t_end = real_number(t_end, "t_end [s]")
+        if not t_end > t_start:
+            raise ArgumentError(f"t_end [s] must be after t_start = {t_start:g} s, got "
+                                f"{t_end:g}")
+        if dt is not None:
+            dt = real_number(dt, "dt [s]", positive=True)
+            if dt > t_end - t_start:
+                raise ArgumentError(f"dt [s] = {dt:g} is longer than the simulated interval "
+                                    f"{t_end - t_start:g} s")
+    real_number(rtol, "rtol", positive=True)
+    real_number(atol, "atol", non_negative=True)
+    if max_step is not None:
+        real_number(max_step, "max_step [s]", positive=True)
+    if solver not in SOLVERS:
+        raise ArgumentError(f"solver must be one of {', '.join(map(repr, SOLVERS))}, got "
+                            f"{solver!r}")
+    if input_range not in INPUT_RANGE_OPTIONS:
+        raise ArgumentError(f"input_range must be 'error' or 'clip', got {input_range!r}")
+    _check_mapping(parameters, "parameters")
+    return _check_inputs(model, inputs, input_range), _check_initial(model, initial)
+
+
+def check_linearize_arguments(model: Model, operating_point: Any, parameters: Any,
+                              t: Any) -> dict[str, float]:
+    """Check the arguments of `linearize`; return the operating point in SI units, with
+    its inputs inside their ranges."""
+    real_number(t, "t [s]")
+    _check_mapping(parameters, "parameters")
+    point = _check_initial(model, operating_point)
+    for name, value in point.items():
+        if name in model.input_names:
+            _check_range(name, np.array([value]), model.info(name), "in the operating point")
+    return point
