@@ -41,7 +41,7 @@ def real_number(value: Any, argument: str, *, positive: bool = False,
     if isinstance(value, bool) or value is None:
         raise ArgumentError(f"{where} must be a number, got {value!r}")
     try:
-        number = float(to_si(value, unit, argument) if unit else value)
+        number = float(to_si(value, unit, where) if unit else value)
     except UnitError as exc:
         raise ArgumentError(str(exc)) from None
     except (TypeError, ValueError):

@@ -1,1 +1,0 @@
-"""Physical plausibility monitors on a simulation result (placeholder, filled below)."""
