@@ -11,6 +11,9 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from .errors import HydrocompError
+from .validation import output_folder_problem
+
 # command name -> (module, help); the module provides add_arguments(parser) and run(args).
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("hydrocomp.library.demo", "run the swing-drive study: four work-cycle cases, "
@@ -52,12 +55,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run a command; exit status 2, one line and no traceback for a user error (a bad
+    option, an output folder that cannot be written, an invalid model or argument)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
-    return int(args._run(args) or 0)
+    out = getattr(args, "out", None)
+    problem = output_folder_problem(out) if out is not None else None
+    if problem:
+        parser.error(f"{args.command} --out {out}: {problem}")
+    try:
+        return int(args._run(args) or 0)
+    except (HydrocompError, OSError) as error:
+        print(f"hydrocomp {args.command}: error: {error}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -135,6 +135,7 @@ _FMI_BASE = {"kg": "[mass]", "m": "[length]", "s": "[time]", "A": "[current]",
 def base_unit_exponents(unit: str) -> tuple[dict[str, int], float]:
     """The FMI ``<BaseUnit>`` of `unit`: exponents of kg, m, s, A, K, mol, cd, rad and the
     factor to SI, e.g. ``"N.m"`` -> ({"kg": 1, "m": 2, "s": -2}, 1.0)."""
+    check_unit(unit, "FMI unit definition")
     quantity = (1.0 * _parse(unit)).to_base_units()
     exponents = {}
     for name, dim in _FMI_BASE.items():

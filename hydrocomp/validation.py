@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import math
 import numbers
+import tempfile
 import warnings
 from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -23,7 +25,7 @@ if TYPE_CHECKING:
     from .model import Model
 
 __all__ = ["InputRangeWarning", "check_linearize_arguments", "check_simulate_arguments",
-           "real_number"]
+           "output_file_problem", "output_folder_problem", "real_number"]
 
 SOLVERS = ("auto", "cvodes", "idas")
 INPUT_RANGE_OPTIONS = ("error", "clip")
@@ -191,3 +193,38 @@ def check_linearize_arguments(model: Model, operating_point: Any, parameters: An
         if name in model.input_names:
             _check_range(name, np.array([value]), model.info(name), "in the operating point")
     return point
+
+
+# ----------------------------------------------------------------------- files and folders
+def _nearest_existing(path: Path) -> Path:
+    for candidate in [path, *path.parents]:
+        if candidate.exists():
+            return candidate
+    return Path.cwd()
+
+
+def _writable_folder_problem(folder: Path) -> str | None:
+    if not folder.is_dir():
+        return f"{folder} is a file, not a folder"
+    try:  # os.access says yes to root everywhere; trying is the only reliable test
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        return f"cannot write in {folder} ({exc.strerror or exc})"
+    return None
+
+
+def output_folder_problem(path: str | Path) -> str | None:
+    """Why files cannot be written into the folder `path` (created if missing), or None."""
+    path = Path(path)
+    if path.exists():
+        return _writable_folder_problem(path)
+    return _writable_folder_problem(_nearest_existing(path))
+
+
+def output_file_problem(path: str | Path) -> str | None:
+    """Why the file `path` cannot be written (its folder is created if missing), or None."""
+    path = Path(path)
+    if path.is_dir():
+        return f"{path} is a folder; give a file name inside it"
+    return _writable_folder_problem(_nearest_existing(path.parent))

@@ -1,6 +1,6 @@
 """``hydrocomp export-fmu``: export the model built by a factory function as an FMU.
 
-    hydrocomp export-fmu hydrocomp.library.excavator:swing_plant -o out/swing.fmu --kind cs
+    hydrocomp export-fmu hydrocomp.library.excavator:swing_plant out/swing.fmu --kind cs
 
 The factory (``package.module:attribute``) is called without arguments and must return a
 `System` (compiled here) or a compiled `Model`; an attribute that already is one is used as is.
@@ -15,6 +15,8 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from ..errors import HydrocompError
+from ..validation import output_file_problem, real_number
 from .codegen import FmuExportError
 from .export import _identifier, export_fmu
 
@@ -55,20 +57,37 @@ def parse_assignment(text: str) -> tuple[str, float]:
         raise argparse.ArgumentTypeError(f"{value!r} in {text!r} is not a number") from None
 
 
+def _number_type(argument: str, **conditions: bool):
+    """An argparse type: a finite number meeting `conditions` (see `real_number`)."""
+    def convert(text: str) -> float:
+        try:
+            return real_number(text, argument, **conditions)
+        except HydrocompError as error:
+            raise argparse.ArgumentTypeError(str(error)) from None
+
+    convert.__name__ = argument
+    return convert
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of the command."""
     parser.add_argument("model", help="'package.module:factory' returning a System or Model")
+    parser.add_argument("path", nargs="?", default=None, metavar="FMU",
+                        help="FMU file (default: <model name>.fmu); or give it with -o")
     parser.add_argument("-o", "--output", help="FMU file (default: <model name>.fmu)")
     parser.add_argument("--fmi-version", default="2.0", choices=["2.0", "3.0"])
     parser.add_argument("--kind", default="me", choices=["me", "cs", "both"],
                         help="model exchange, co-simulation or both")
     parser.add_argument("--scheme", default="rosenbrock", choices=["rosenbrock", "dopri5"],
                         help="co-simulation integrator (default: rosenbrock, for stiff models)")
-    parser.add_argument("--tolerance", type=float, default=1e-6,
+    parser.add_argument("--tolerance", type=_number_type("--tolerance", positive=True),
+                        default=1e-6,
                         help="relative tolerance of the co-simulation integrator")
-    parser.add_argument("--max-step", type=float, default=0.0,
+    parser.add_argument("--max-step", type=_number_type("--max-step [s]", non_negative=True),
+                        default=0.0,
                         help="largest internal co-simulation step [s], 0: no bound")
-    parser.add_argument("--stop-time", type=float, default=None,
+    parser.add_argument("--stop-time", type=_number_type("--stop-time [s]", positive=True),
+                        default=None,
                         help="stop time of the default experiment [s]")
     parser.add_argument("--start", type=parse_assignment, action="append", default=[],
                         metavar="NAME=VALUE",
@@ -77,18 +96,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the command; returns the exit code."""
+    """Run the command; returns the exit code (2 for a user error, with one line and no
+    traceback; no partial file is left behind)."""
+    if args.path and args.output and args.path != args.output:
+        print(f"error: two FMU files given: {args.path} and -o {args.output}", file=sys.stderr)
+        return 2
+    requested = args.path or args.output
+    problem = output_file_problem(requested) if requested else None
+    if problem:
+        print(f"error: FMU file {requested}: {problem}", file=sys.stderr)
+        return 2
     try:
         model = load_model(args.model)
-        output = args.output or f"{_identifier(model.name)}.fmu"
+        output = requested or f"{_identifier(model.name)}.fmu"
+        problem = output_file_problem(output)
+        if problem:
+            raise FmuExportError(f"FMU file {output}: {problem}")
         start = time.perf_counter()
         path = export_fmu(model, output, args.fmi_version, args.kind, scheme=args.scheme,
                           tolerance=args.tolerance, max_step=args.max_step,
                           stop_time=args.stop_time, start_values=dict(args.start),
                           compile=not args.no_compile)
-    except FmuExportError as error:
+    except (HydrocompError, OSError) as error:
         print(f"error: {error}", file=sys.stderr)
-        return 1
+        return 2
     print(f"wrote {path} in {time.perf_counter() - start:.1f} s")
     return 0
 

@@ -357,7 +357,8 @@ def _config_header(interface: FmuInterface, fmi_version: str, code: GeneratedCod
     state_magic = int(hashlib.sha256(interface.token.encode()).hexdigest()[:7], 16) | 1
     names = [_c_string(v.name) for v in interface.variables]
     starts = [_c_double(v.start if v.start is not None else 0.0) for v in interface.variables]
-    tunable = groups["parameter"] + groups["setting"]
+    # Ranges of everything a user may set while running: inputs, parameters, settings.
+    tunable = groups["input"] + groups["parameter"] + groups["setting"]
     minima = [_c_double(v.min if v.min is not None else -math.inf) for v in tunable]
     maxima = [_c_double(v.max if v.max is not None else math.inf) for v in tunable]
     nominals = [_c_double(v.nominal if v.nominal is not None else 1.0) for v in groups["state"]]
@@ -396,7 +397,7 @@ def _config_header(interface: FmuInterface, fmi_version: str, code: GeneratedCod
         "/* by value reference */\n",
         _c_array("char *const", "hc_names", names),
         _c_array("double", "hc_start", starts),
-        "/* parameters, then integrator settings */\n",
+        "/* inputs, parameters, then integrator settings */\n",
         _c_array("double", "hc_min", minima),
         _c_array("double", "hc_max", maxima),
         "/* states */\n",
@@ -592,13 +593,18 @@ def _run_all(commands: list[list[str]]) -> list[str]:
 
 def _package(directory: Path, path: Path) -> None:
     partial = path.with_name(path.name + ".part")
-    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
-        for file in sorted(p for p in directory.rglob("*") if p.is_file()):
-            info = zipfile.ZipInfo(file.relative_to(directory).as_posix(), _FIXED_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            archive.writestr(info, file.read_bytes())
-    partial.replace(path)
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+            for file in sorted(p for p in directory.rglob("*") if p.is_file()):
+                info = zipfile.ZipInfo(file.relative_to(directory).as_posix(),
+                                       _FIXED_ZIP_DATE)
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = 0o644 << 16
+                archive.writestr(info, file.read_bytes())
+        partial.replace(path)
+    except BaseException:
+        partial.unlink(missing_ok=True)  # no stray .part file when writing fails
+        raise
 
 
 def export_fmu(model: Any, path: str | os.PathLike[str], fmi_version: str = "2.0",

@@ -26,6 +26,9 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from ..errors import UnitError
+from ..units import base_unit_exponents
+
 #: Names of the co-simulation integrator settings exposed as tunable parameters.
 COSIM_TOLERANCE = "cosim.tolerance"
 COSIM_MAX_STEP = "cosim.max_step"
@@ -214,7 +217,15 @@ def _header_elements(root: ET.Element, interface: FmuInterface) -> None:
     if units:
         definitions = ET.SubElement(root, "UnitDefinitions")
         for unit in units:
-            ET.SubElement(definitions, "Unit", {"name": unit})
+            element = ET.SubElement(definitions, "Unit", {"name": unit})
+            try:
+                exponents, factor = base_unit_exponents(unit)
+            except UnitError:
+                continue  # a unit pint cannot read (from an imported FMU): named only
+            base = {key: str(power) for key, power in exponents.items()}
+            if factor != 1.0:
+                base["factor"] = _number(factor)
+            ET.SubElement(element, "BaseUnit", base)
     categories = ET.SubElement(root, "LogCategories")
     for name, text in (
         ("logStatusError", "errors: calling sequence, invalid values, integration failures"),

@@ -24,10 +24,10 @@ def test_cli_exports_a_factory_model(tmp_path, capsys):
 
 def test_cli_reports_errors_in_the_users_words(tmp_path, capsys):
     assert export_fmu_cli(["hydrocomp.library.excavator:no_such_plant",
-                           "-o", str(tmp_path / "x.fmu")]) == 1
+                           "-o", str(tmp_path / "x.fmu")]) == 2
     assert "has no attribute 'no_such_plant'" in capsys.readouterr().err
-    assert export_fmu_cli(["hydrocomp.library.excavator"]) == 1
+    assert export_fmu_cli(["hydrocomp.library.excavator"]) == 2
     assert "package.module:factory" in capsys.readouterr().err
     assert export_fmu_cli(["hydrocomp.library.excavator:swing_plant", "--start", "hose.q=1",
-                           "-o", str(tmp_path / "x.fmu")]) == 1
+                           "-o", str(tmp_path / "x.fmu")]) == 2
     assert "start_values name no state, input or parameter" in capsys.readouterr().err

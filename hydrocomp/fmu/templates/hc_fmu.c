@@ -256,9 +256,14 @@ static int check_set_real(Instance *c, const char *function, unsigned vr, double
             return hc_fail(c, "%s: parameter %s can only be changed in Event Mode, not in "
                               "Continuous-Time Mode", function, hc_names[vr]);
         }
-        if (value < hc_min[vr - VR_P] || value > hc_max[vr - VR_P]) {
+        if (value < hc_min[vr - VR_U] || value > hc_max[vr - VR_U]) {
             return hc_fail(c, "%s: parameter %s = %g is outside its valid range [%g, %g]",
-                           function, hc_names[vr], value, hc_min[vr - VR_P], hc_max[vr - VR_P]);
+                           function, hc_names[vr], value, hc_min[vr - VR_U], hc_max[vr - VR_U]);
+        }
+    } else if (IN_U(vr)) {
+        if (value < hc_min[vr - VR_U] || value > hc_max[vr - VR_U]) {
+            return hc_fail(c, "%s: input %s = %g is outside its valid range [%g, %g]",
+                           function, hc_names[vr], value, hc_min[vr - VR_U], hc_max[vr - VR_U]);
         }
     }
     return ST_OK;
@@ -433,9 +438,9 @@ int hc_enter_initialization(Instance *c, const char *function, int tolerance_def
         return hc_fail(c, "%s: start time %g is not finite", function, start_time);
     }
     if (tolerance_defined && c->kind == KIND_CS && HC_NS > 0 && !c->v.tolerance_set) {
-        if (!(tolerance >= hc_min[VR_S - VR_P] && tolerance <= hc_max[VR_S - VR_P])) {
+        if (!(tolerance >= hc_min[VR_S - VR_U] && tolerance <= hc_max[VR_S - VR_U])) {
             return hc_fail(c, "%s: tolerance %g is outside the valid range [%g, %g] of %s",
-                           function, tolerance, hc_min[VR_S - VR_P], hc_max[VR_S - VR_P],
+                           function, tolerance, hc_min[VR_S - VR_U], hc_max[VR_S - VR_U],
                            hc_names[VR_S]);
         }
         c->v.s[0] = tolerance;
