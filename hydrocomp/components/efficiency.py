@@ -339,6 +339,16 @@ class Regularization:
        limit_width)``, a smooth ``min(L, loss_limit)`` with exponential tails: equal to the
        law while L < loss_limit, growing linearly (slope ``1/(1 - loss_limit)``) beyond it.
        The efficiency seen there is ``(1 - Lsat)/(1 - Lsat + L)``, always in (0, 1].
+    6. *Zero-swash drag* (`drag_cutoff`). As x -> 0 the law's loss ``L x* D P*`` tends to
+       its x-independent terms (for the pump's torque Cc mu w D, the viscous drag: 18.9 N m
+       at 2000 rpm with the thesis's coefficients), and step 4 divides it by
+       ``1 - loss_limit``: with the default the pump drags ``Cc mu w D / (1 - loss_limit)``
+       = 37.7 N m (7.9 kW) at zero swash and 2000 rpm. The thesis's raw form
+       ``T = x D P / eta_t`` instead goes to zero with x. With ``drag_cutoff = x_c > 0`` a
+       dividing loss is multiplied by ``x^2 / (x^2 + x_c^2)``: it follows steps 1-5 down to
+       about x_c and vanishes at x = 0 as the raw form does. `RAW_ZERO_SWASH` sets x_c to
+       1/140, the smallest displacement (1 of 140 cm^3/rev) at which the thesis evaluates
+       its equations (the optimization's sweep); the default 0 keeps the drag above.
     5. *Directions.* Leakage flows from high to low pressure and friction opposes motion:
        the leakage carries the factor ``P / sqrt(P^2 + pressure_scale^2)`` (a smooth sign of
        the pressure difference), the friction torque ``w / sqrt(w^2 + speed_scale^2)`` (a
@@ -352,6 +362,8 @@ class Regularization:
         loss_limit: [1] loss fraction up to which a dividing efficiency follows the law.
         limit_width: [1] smoothing width at `loss_limit`.
         loss_width: [1] smoothing width of the cap at eta = 1.
+        drag_cutoff: [1] swash fraction below which a dividing loss (pump torque, motor
+            flow) fades to zero (step 6); 0 keeps the loss at zero swash.
     """
 
     pressure_scale: float = 1.0e5
@@ -360,6 +372,7 @@ class Regularization:
     loss_limit: float = 0.5
     limit_width: float = 0.02
     loss_width: float = 1.0e-3
+    drag_cutoff: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("pressure_scale", "speed_scale", "fraction_floor", "limit_width",
@@ -367,6 +380,9 @@ class Regularization:
             if not getattr(self, name) > 0:
                 raise ValueError(f"Regularization: {name} = {getattr(self, name)!r} must be "
                                  f"positive")
+        if not 0 <= self.drag_cutoff < 1:
+            raise ValueError(f"Regularization: drag_cutoff = {self.drag_cutoff!r} must lie in "
+                             f"[0, 1)")
         if not 0 < self.loss_limit < 1:
             raise ValueError(f"Regularization: loss_limit = {self.loss_limit!r} must lie in "
                              f"(0, 1)")
@@ -400,28 +416,45 @@ class Regularization:
             return tuple(smooth_ramp(L, self.loss_width) for L in losses)  # type: ignore
         return losses
 
-    def divided_loss_ratio(self, L: Scalar) -> Scalar:
+    def divided_loss_ratio(self, L: Scalar, x: Scalar | None = None) -> Scalar:
         """The loss relative to the ideal quantity where an efficiency divides:
         ``L/(1 - Lsat)`` with ``Lsat = loss_limit - smooth_ramp(loss_limit - L)`` (the raw
-        law has ``L/(1 - L)``)."""
+        law has ``L/(1 - L)``), times the zero-swash fade ``x^2/(x^2 + drag_cutoff^2)`` when
+        the swash fraction `x` is given and `drag_cutoff` > 0."""
         saturated = self.loss_limit - smooth_ramp(self.loss_limit - L, self.limit_width)
-        return L / (1 - saturated)
+        ratio = L / (1 - saturated)
+        if x is None or self.drag_cutoff == 0:
+            return ratio
+        return ratio * x**2 / (x**2 + self.drag_cutoff**2)
+
+    def zero_swash_drag(self, law: EfficiencyLaw, P: Scalar, w: Scalar, mu: Scalar,
+                        displacement: Scalar) -> Scalar:
+        """The pump's friction torque at x = 0 [N m] at pressure `P` [Pa], speed `w`
+        [rad/s], viscosity `mu` [Pa s] and maximum displacement `displacement` [m^3/rad]."""
+        _, Lt = self.loss_fractions(law, P, w, mu, 0.0)
+        return (self.divided_loss_ratio(Lt, 0.0) * self.fraction(0.0) * displacement
+                * self.pressure(P) * self.speed_direction(w))
 
     def pump_efficiencies(self, law: EfficiencyLaw, P: Scalar, w: Scalar, mu: Scalar,
                           x: Scalar) -> tuple[Scalar, Scalar]:
         """(eta_v, eta_t) as a pump uses them: ``1 - L_v`` and ``1/(1 + ratio(L_t))``."""
         Lv, Lt = self.loss_fractions(law, P, w, mu, x)
-        return 1 - Lv, 1 / (1 + self.divided_loss_ratio(Lt))
+        return 1 - Lv, 1 / (1 + self.divided_loss_ratio(Lt, x))
 
     def motor_efficiencies(self, law: EfficiencyLaw, P: Scalar, w: Scalar, mu: Scalar,
                            x: Scalar) -> tuple[Scalar, Scalar]:
         """(eta_v, eta_t) as a motor uses them: ``1/(1 + ratio(L_v))`` and ``1 - L_t``."""
         Lv, Lt = self.loss_fractions(law, P, w, mu, x)
-        return 1 / (1 + self.divided_loss_ratio(Lv)), 1 - Lt
+        return 1 / (1 + self.divided_loss_ratio(Lv, x)), 1 - Lt
 
 
 #: The regularization machines use unless given another.
 DEFAULT_REGULARIZATION = Regularization()
+
+#: The default with the zero-swash drag faded out below x = 1/140 (step 6 of
+#: `Regularization`): the dividing losses follow the default down to the thesis's smallest
+#: evaluated displacement and vanish at zero swash, as the raw form T = x D P / eta_t does.
+RAW_ZERO_SWASH = Regularization(drag_cutoff=1.0 / 140.0)
 
 
 class EfficiencyPoint(NamedTuple):

@@ -165,12 +165,12 @@ class PartialPump(PartialMachine):
         self.equations(
             self.dp == self.port_b.p - self.port_a.p,
             self.leakage == Lv * self.leakage_scale(),
-            self.friction_torque == reg.divided_loss_ratio(Lt) * self.friction_scale(),
+            self.friction_torque == reg.divided_loss_ratio(Lt, x) * self.friction_scale(),
             self.q == x * D * w - self.leakage,
             self.torque == x * D * self.dp + self.friction_torque,
             self.flange.tau == self.torque,
             self.eta_v == 1 - Lv,
-            self.eta_t == 1 / (1 + reg.divided_loss_ratio(Lt)),
+            self.eta_t == 1 / (1 + reg.divided_loss_ratio(Lt, x)),
         )
 
 
@@ -192,12 +192,12 @@ class PartialMotor(PartialMachine):
         reg, D, x, w = self.regularization, self.displacement, self.x, self.w
         self.equations(
             self.dp == self.port_a.p - self.port_b.p,
-            self.leakage == reg.divided_loss_ratio(Lv) * self.leakage_scale(),
+            self.leakage == reg.divided_loss_ratio(Lv, x) * self.leakage_scale(),
             self.friction_torque == Lt * self.friction_scale(),
             self.q == x * D * w + self.leakage,
             self.torque == x * D * self.dp - self.friction_torque,
             self.flange.tau == -self.torque,
-            self.eta_v == 1 / (1 + reg.divided_loss_ratio(Lv)),
+            self.eta_v == 1 / (1 + reg.divided_loss_ratio(Lv, x)),
             self.eta_t == 1 - Lt,
         )
 

@@ -19,6 +19,7 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter()
     report = run_all(args.out)
     print(format_table(report))
-    print(f"\n{len(report['cases'])} cases in {time.perf_counter() - wall:.1f} s; files in "
+    runs = [c for r in report["settings"].values() for c in r["cases"].values()]
+    print(f"\n{len(runs)} runs in {time.perf_counter() - wall:.1f} s; files in "
           f"{args.out.resolve()}")
-    return 0 if all(c["completed"] for c in report["cases"].values()) else 1
+    return 0 if all(c["completed"] for c in runs) else 1

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
@@ -29,7 +29,13 @@ import numpy as np
 
 from ..component import Component, Parameter, System, TimeTable, der
 from ..components.control import PID, FirstOrder
-from ..components.efficiency import THESIS_MOTOR_LAW, THESIS_PUMP_LAW, EfficiencyLaw
+from ..components.efficiency import (
+    DEFAULT_REGULARIZATION,
+    THESIS_MOTOR_LAW,
+    THESIS_PUMP_LAW,
+    EfficiencyLaw,
+    Regularization,
+)
 from ..components.lines import CheckValve, Hose, LaminarLeakage, ReliefValve, Tank
 from ..components.machines import (
     THESIS_DISPLACEMENT,
@@ -46,7 +52,7 @@ from ..components.mechanics import (
     SpeedSensor,
     TorqueSensor,
 )
-from ..components.sources import SpeedSource, TableSource, TorqueSource
+from ..components.sources import Integrator, SpeedSource, TableSource, TorqueSource
 from ..design.lookup import DisplacementTable
 
 RPM = math.pi / 30.0
@@ -54,36 +60,92 @@ RPM = math.pi / 30.0
 @dataclass(frozen=True)
 class WorkCycle:
     """Desired motor speed [rad/s], desired swing angle [rad] and load torque [N m] as time
-    tables (see the header of ``data/cat320d_work_cycle.csv``)."""
+    tables (see the header of ``data/cat320d_work_cycle.csv``).
+
+    `angle` is None when the desired swing angle is the integral of the desired speed
+    through the swing gear (a moving target; `target_angle` evaluates it and the circuit
+    integrates it as a state), or a time table of held targets (the "held_targets" cycle).
+    """
 
     speed: TimeTable
-    angle: TimeTable
+    angle: TimeTable | None
     load_torque: TimeTable
     duration: float
 
+    def target_angle(self, t: np.ndarray | float, gear_ratio: float = 166.0) -> np.ndarray:
+        """Desired swing angle [rad] at `t` [s]: the table's, or the exact integral of the
+        piecewise-linear desired speed divided by `gear_ratio` [1]."""
+        if self.angle is not None:
+            return self.angle(t)
+        t = np.asarray(t, dtype=float)
+        times, values = self.speed.times, self.speed.values
+        # Cumulative trapezoids are exact at the rows; inside a row the speed is linear.
+        at_rows = np.concatenate([[0.0], np.cumsum(np.diff(times) * (values[1:] + values[:-1])
+                                                   / 2)])
+        tc = np.clip(t, times[0], times[-1])
+        k = np.clip(np.searchsorted(times, tc, side="right") - 1, 0, times.size - 1)
+        h = tc - times[k]
+        within = h * self.speed(times[k]) + 0.5 * h**2 * self.speed.slope(times[k])
+        beyond = np.maximum(t - times[-1], 0.0) * values[-1]
+        return (at_rows[k] + within + beyond) / gear_ratio
+
     def restricted_speed(self, low_rpm: float, high_rpm: float) -> WorkCycle:
-        """The same cycle with the desired speed clipped to [low, high] rpm (the robust
-        velocity controller's 600-1400 rpm range)."""
+        """The same cycle with the desired speed clipped to [low, high] rpm."""
         values = np.clip(self.speed.values, low_rpm * RPM, high_rpm * RPM)
-        return WorkCycle(TimeTable(self.speed.times, values, "linear"), self.angle,
-                         self.load_torque, self.duration)
+        return replace(self, speed=TimeTable(self.speed.times, values, "linear"))
+
+    def rescaled_speed(self, low_rpm: float, high_rpm: float) -> WorkCycle:
+        """The same cycle built on another speed range: the desired speed mapped affinely so
+        that its slow phases run at `low_rpm` and its fast phases at `high_rpm` (same phases,
+        durations, ramp times and load torques), for the robust velocity controller's
+        600-1400 rpm range."""
+        v = self.speed.values
+        slow, fast = float(v.min()), float(v.max())
+        if not fast > slow:
+            raise ValueError(f"WorkCycle.rescaled_speed: the desired speed is constant "
+                             f"({slow / RPM:.1f} rpm), there is no range to rescale")
+        if not 0 <= low_rpm < high_rpm:
+            raise ValueError(f"WorkCycle.rescaled_speed: need 0 <= low_rpm < high_rpm, got "
+                             f"{low_rpm!r}, {high_rpm!r}")
+        mapped = low_rpm * RPM + (v - slow) * (high_rpm - low_rpm) * RPM / (fast - slow)
+        return replace(self, speed=TimeTable(self.speed.times, mapped, "linear"))
 
 
-def work_cycle(path: str | Path | None = None) -> WorkCycle:
-    """Read a work-cycle CSV (default: the reconstructed 160 s Caterpillar 320D cycle)."""
-    if path is None:
+#: The work cycles shipped as data: the default (evidence-based reconstruction, see its
+#: header) and the first reconstruction with held swing-angle targets, kept for comparison.
+WORK_CYCLES = {"default": "cat320d_work_cycle.csv",
+               "held_targets": "cat320d_work_cycle_held_targets.csv"}
+
+
+def work_cycle(source: str | Path | None = None) -> WorkCycle:
+    """Read a work cycle: a name in `WORK_CYCLES` (default: ``"default"``, the 160 s
+    Caterpillar 320D cycle reconstructed from the thesis's text) or the path of a CSV with
+    columns ``time``, ``motor_speed_rpm`` (linear), ``load_torque_Nm`` (held) and optionally
+    ``swing_angle_deg`` (held targets; without it the target is the integral of the speed)."""
+    name = "default" if source is None else source
+    if isinstance(name, str) and name in WORK_CYCLES:
         text = resources.files("hydrocomp.library").joinpath(
-            "data/cat320d_work_cycle.csv").read_text()
+            f"data/{WORK_CYCLES[name]}").read_text()
+        label = name
     else:
-        text = Path(path).read_text()
+        path = Path(source)  # type: ignore[arg-type]
+        if not path.exists():
+            raise FileNotFoundError(f"work_cycle: {source!r} is neither a named cycle "
+                                    f"({', '.join(WORK_CYCLES)}) nor an existing file")
+        text, label = path.read_text(), str(path)
     rows = [r for r in csv.reader(line for line in text.splitlines()
                                   if line.strip() and not line.startswith("#"))]
     header, data = rows[0], np.array(rows[1:], dtype=float)
     col = {name: k for k, name in enumerate(header)}
+    missing = {"time", "motor_speed_rpm", "load_torque_Nm"} - col.keys()
+    if missing:
+        raise ValueError(f"work_cycle {label}: missing column(s) {sorted(missing)}")
     t = data[:, col["time"]]
+    angle = (TimeTable(t, np.radians(data[:, col["swing_angle_deg"]]), "hold")
+             if "swing_angle_deg" in col else None)
     return WorkCycle(
         speed=TimeTable(t, data[:, col["motor_speed_rpm"]] * RPM, "linear"),
-        angle=TimeTable(t, np.radians(data[:, col["swing_angle_deg"]]), "hold"),
+        angle=angle,
         load_torque=TimeTable(t, data[:, col["load_torque_Nm"]], "hold"),
         duration=float(t[-1]),
     )
@@ -91,11 +153,13 @@ def work_cycle(path: str | Path | None = None) -> WorkCycle:
 
 class MotorDisplacementSchedule(Component):
     """Sets the variable motor's swash fraction from an optimal look-up table, indexed by the
-    speed ratio w_m/w_p and the measured load torque, with the thesis's pressure override.
+    speed ratio w_m/w_p and a torque, with the thesis's pressure override.
 
-    The load torque (measured between the motor shaft and the load) feeds the table rather
-    than the motor's own torque: the table holds steady optima, where the two are equal, and
-    the motor torque depends on the swash fraction being set (an algebraic loop).
+    The thesis's table is "based on motor speed and torque" (section 3.6) and its Fig 25's
+    axis is "Motor Torque": `swing_circuit` feeds it the motor's own torque through a 0.2 s
+    filter by default (`SwingCase.schedule_torque`); the filter breaks the algebraic loop
+    (the motor torque depends on the swash fraction being set). The measured load torque is
+    the alternative (the table's steady-state meaning, where the two are equal).
 
     Equations::
 
@@ -155,6 +219,8 @@ class SwingParameters:
     initial_motor_speed: float = 0.01 * RPM  # rad/s (Table 9)
     pump_law: EfficiencyLaw = THESIS_PUMP_LAW
     motor_law: EfficiencyLaw = THESIS_MOTOR_LAW
+    #: How both machines evaluate their laws; `RAW_ZERO_SWASH` removes the zero-swash drag.
+    regularization: Regularization = DEFAULT_REGULARIZATION
 
 
 @dataclass(frozen=True)
@@ -169,12 +235,51 @@ class ControllerSettings:
     Tt: float = 1.0
 
 
-#: Gains used here (retuned for this plant; the thesis's Table 8 gains have no stated units
-#: and do not transfer, see the README).
+#: Gains tuned on this plant (velocity: k per rad/s of motor speed error; position: k per
+#: rad of swing-angle error), used where no reading of Table 8 reproduces the thesis's
+#: described behaviour (see the README), and by the co-simulation and benchmark checks.
 DEFAULT_GAINS = {
     "velocity": ControllerSettings(k=0.02, Ti=0.5, Td=0.0, Tt=0.5),
     "position": ControllerSettings(k=0.1, Ti=40.0, Td=0.0, Tt=10.0),
 }
+
+#: Table 8 (K_P, K_I, K_D) by (control, motor); their units are not stated.
+TABLE8 = {("position", "fixed"): (0.38, 0.01, 0.025),
+          ("velocity", "fixed"): (0.38, 0.0001, 0.025),
+          ("position", "variable"): (0.22, 0.01, 0.25),
+          ("velocity", "variable"): (0.38, 0.0001, 0.025)}
+
+#: The size of one "unit of error" of a Table 8 reading, in SI (rad or rad/s).
+ERROR_UNITS = {"rad": 1.0, "rad/s": 1.0, "rpm": RPM, "deg": math.pi / 180}
+
+
+def table8_gains(control: str, motor: str, error_unit: str | None = None,
+                 max_swash_angle_deg: float = 17.0) -> ControllerSettings:
+    """Table 8 read as degrees of pump swash per unit of error in parallel form
+    K_P + K_I/s + K_D s, converted to this PID's ideal form on the swash fraction:
+    k = K_P / 17 deg per unit (per SI unit through `error_unit`), Ti = K_P/K_I [s],
+    Td = K_D/K_P [s]. The anti-windup tracking time is Astrom and Hagglund's
+    Tt = sqrt(Ti Td) (the thesis names no method). `error_unit`: the unit the thesis plots
+    the controlled quantity in by default, ``"rad"`` for position (Fig 36's axis) and
+    ``"rpm"`` for velocity (Fig 40's axis); ``"rad/s"`` is the other velocity reading."""
+    KP, KI, KD = TABLE8[(control, motor)]
+    unit = error_unit or ("rad" if control == "position" else "rpm")
+    if unit not in ERROR_UNITS:
+        raise ValueError(f"table8_gains: error_unit must be one of {sorted(ERROR_UNITS)}, got "
+                         f"{unit!r}")
+    Ti, Td = KP / KI, KD / KP
+    return ControllerSettings(k=KP / max_swash_angle_deg / ERROR_UNITS[unit], Ti=Ti, Td=Td,
+                              Tt=math.sqrt(Ti * Td))
+
+
+def study_gains(control: str, motor: str) -> ControllerSettings:
+    """The PID settings of the study's cases (see the README's reconstruction table)."""
+    return STUDY_GAINS[(control, motor)]
+
+
+#: The study's PID settings by (control, motor), filled below from the evidence.
+STUDY_GAINS: dict[tuple[str, str], ControllerSettings] = {
+    (c, m): table8_gains(c, m) for c in ("velocity", "position") for m in ("fixed", "variable")}
 
 #: Pressure override of the variable motor's swash angle (thesis, chapter 5).
 OVERRIDE_ANGLE = {"velocity": math.radians(6.5), "position": math.radians(3.4)}
@@ -195,14 +300,15 @@ def _assemble(motor: str, p: SwingParameters, name: str,
     s.add(
         SpeedSource("prime_mover", speed=p.pump_speed),
         VariableDisplacementPump("pump", displacement=p.pump_displacement,
-                                 viscosity=p.viscosity, efficiency=p.pump_law),
+                                 viscosity=p.viscosity, efficiency=p.pump_law,
+                                 regularization=p.regularization),
         Hose("hose", p_start=p.initial_pressure),
         LaminarLeakage("leakage"),
         ReliefValve("relief", cracking_pressure=p.relief_pressure),
         CheckValve("makeup"),
         (FixedDisplacementMotor if motor == "fixed" else VariableDisplacementMotor)(
             "motor", displacement=p.motor_displacement, viscosity=p.viscosity,
-            efficiency=p.motor_law),
+            efficiency=p.motor_law, regularization=p.regularization),
         Inertia("inertia", J=p.inertia, w_start=p.initial_motor_speed),
         Damper("damper", d=p.damping),
         Fixed("ground"),
@@ -242,10 +348,10 @@ class SwingCase:
     table: DisplacementTable = field(default_factory=DisplacementTable.thesis)
     params: SwingParameters = field(default_factory=SwingParameters)
     cycle: WorkCycle | None = None
-    #: Torque that indexes the displacement table: "load" (measured load torque, the table's
-    #: steady-state meaning) or "motor" (the motor's own torque through a 0.2 s filter, which
-    #: includes the torque that accelerates the inertia).
-    schedule_torque: str = "load"
+    #: Torque that indexes the displacement table: "motor" (the motor's own torque through a
+    #: 0.2 s filter, as the thesis's table is "based on motor speed and torque", sec 3.6) or
+    #: "load" (the measured load torque, the table's steady-state meaning).
+    schedule_torque: str = "motor"
 
 
 def swing_circuit(case: SwingCase, controller: Component | None = None) -> System:
@@ -268,7 +374,7 @@ def swing_circuit(case: SwingCase, controller: Component | None = None) -> Syste
     p = case.params
     s = _assemble(case.motor, p, f"swing_{case.control}_{case.motor}", cycle.load_torque)
     if controller is None:
-        gains = case.gains or DEFAULT_GAINS[case.control]
+        gains = case.gains or study_gains(case.control, case.motor)
         controller = PID("controller", k=gains.k, Ti=gains.Ti, Td=gains.Td, Nd=gains.Nd,
                          Tt=gains.Tt, y_min=0.0, y_max=1.0,
                          error_nominal=10.0 if case.control == "velocity" else 1.0)
@@ -279,8 +385,14 @@ def swing_circuit(case: SwingCase, controller: Component | None = None) -> Syste
     if case.control == "velocity":
         s.add(TableSource("desired", table=cycle.speed, unit="rad/s"))
         s.connect(s.motor_speed.w, s.controller.measurement)
-    else:
+    elif cycle.angle is not None:
         s.add(TableSource("desired", table=cycle.angle, unit="rad"))
+        s.connect(s.swing_angle.angle, s.controller.measurement)
+    else:
+        # The moving target: the desired speed integrated through the swing gear.
+        s.add(TableSource("desired_speed", table=cycle.speed, unit="rad/s"),
+              Integrator("desired", k=1.0 / p.gear_ratio, unit="rad", nominal=10.0))
+        s.connect(s.desired_speed.y, s.desired.u)
         s.connect(s.swing_angle.angle, s.controller.measurement)
     s.connect(s.desired.y, s.controller.setpoint)
     s.connect(s.controller.y, s.pump.swash_fraction)
@@ -359,9 +471,8 @@ def computed_table(params: SwingParameters | None = None, *, line_leakage: bool 
     the Table 3 grid unless `speed_ratios` [1] and `torques` [N m] are given. With
     `line_leakage` the steady state includes the circuit's laminar leakage K P, which the
     thesis's Table 3 leaves out. With `regularized` the machines' losses are evaluated as the
-    simulated machines evaluate them (`DEFAULT_REGULARIZATION`) instead of by the raw law,
+    simulated machines evaluate them (`params.regularization`) instead of by the raw law,
     which differs where loss fractions exceed one half (low load)."""
-    from ..components.efficiency import DEFAULT_REGULARIZATION
     from ..components.lines import LaminarLeakage
     from ..design.displacement import DisplacementOptimizer
     from ..design.lookup import TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES
@@ -369,7 +480,7 @@ def computed_table(params: SwingParameters | None = None, *, line_leakage: bool 
 
     p = params or SwingParameters()
     leakage = LaminarLeakage("leakage").parameter_value("K") if line_leakage else 0.0
-    options = {"regularization": DEFAULT_REGULARIZATION} if regularized else {}
+    options = {"regularization": p.regularization} if regularized else {}
     transmission = SteadyTransmission(p.pump_law, p.motor_law, leakage_coefficient=leakage,
                                       **options)
     optimizer = DisplacementOptimizer(transmission)

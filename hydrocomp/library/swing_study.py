@@ -18,13 +18,15 @@ from typing import Any
 import numpy as np
 
 from ..component import Component
+from ..components.efficiency import DEFAULT_REGULARIZATION, RAW_ZERO_SWASH
 from ..errors import SimulationError
 from ..simulate import SimulationResult, simulate
 from .excavator import (
-    DEFAULT_GAINS,
     ENERGY_TERMS,
     SwingCase,
+    SwingParameters,
     initial_conditions,
+    study_gains,
     swing_circuit,
 )
 
@@ -33,12 +35,14 @@ THESIS_TABLE11 = {("position", "fixed"): 74.08, ("position", "variable"): 71.65,
                   ("velocity", "fixed"): 49.53, ("velocity", "variable"): 50.83}
 #: Thesis Table 10: input energy saved by the variable motor under velocity control [J].
 THESIS_TABLE10_SAVING = 360_600.0
+#: Thesis Table 10: difference in energy output by the system [J].
+THESIS_TABLE10_OUTPUT_DIFFERENCE = 71_200.0
 
 OUTPUT_STEP = 0.02  # s
 
 
-def run_case(case: SwingCase, out_dir: Path | None = None, rtol: float = 1e-6,
-             atol: float = 1e-6, controller: Component | None = None
+def run_case(case: SwingCase, out_dir: Path | None = None, rtol: float = 1e-7,
+             atol: float = 1e-7, controller: Component | None = None
              ) -> tuple[dict[str, Any], SimulationResult]:
     """Simulate one case over the whole cycle; return its summary and trajectories, and write
     ``summary.json``, ``trajectories.csv`` and plots when `out_dir` is given. `controller`
@@ -59,7 +63,7 @@ def run_case(case: SwingCase, out_dir: Path | None = None, rtol: float = 1e-6,
                     "simulation_wall_time_s": sim_time,
                     "integrator_steps": int(res.stats.get("nsteps", 0))})
     if controller is None:
-        summary["gains"] = asdict(case.gains or DEFAULT_GAINS[case.control])
+        summary["gains"] = asdict(case.gains or study_gains(case.control, case.motor))
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -83,7 +87,8 @@ def summarize(case: SwingCase, res: SimulationResult) -> dict[str, Any]:
     if case.control == "velocity":
         measured, unit_factor, unit = res["motor_speed.w"], 30 / math.pi, "rpm"
     else:
-        measured, unit_factor, unit = res["swing_angle.angle"], 180 / math.pi, "deg"
+        # rad of swing angle, the unit of the thesis's Fig 36.
+        measured, unit_factor, unit = res["swing_angle.angle"], 1.0, "rad"
     error = (res["desired.y"] - measured) * unit_factor
     swash = res["pump.swash_fraction"]
     # Tracking is judged where the pump is not at a limit (it cannot act there).
@@ -124,10 +129,9 @@ def plot_case(case: SwingCase, res: SimulationResult, out_dir: Path) -> None:
         axes[0].plot(res.t, res["motor_speed.w"] * k, label="motor")
         axes[0].set_ylabel("motor speed [rpm]")
     else:
-        k = 180 / math.pi
-        axes[0].plot(res.t, res["desired.y"] * k, "--", label="desired")
-        axes[0].plot(res.t, res["swing_angle.angle"] * k, label="swing angle")
-        axes[0].set_ylabel("swing angle [deg]")
+        axes[0].plot(res.t, res["desired.y"], "--", label="desired")
+        axes[0].plot(res.t, res["swing_angle.angle"], label="swing angle")
+        axes[0].set_ylabel("excavator position [rad]")
     axes[0].legend(loc="best")
     axes[1].plot(res.t, res["hose.p"] / 1e6)
     axes[1].set_ylabel("hose pressure [MPa]")
@@ -146,36 +150,62 @@ def plot_case(case: SwingCase, res: SimulationResult, out_dir: Path) -> None:
     plt.close(fig)
 
 
-def run_all(out_dir: Path) -> dict[str, Any]:
-    """The four cases, Table 11 and Table 10 beside the thesis."""
-    cases: dict[str, Any] = {}
-    for control in ("velocity", "position"):
-        for motor in ("fixed", "variable"):
-            summary, _ = run_case(SwingCase(control, motor), out_dir / f"{control}_{motor}")
-            cases[f"{control}_{motor}"] = summary
-    saving = cases["velocity_fixed"]["E_in_J"] - cases["velocity_variable"]["E_in_J"]
-    report = {"cases": cases, "velocity_input_energy_saving_J": saving,
-              "thesis_velocity_input_energy_saving_J": THESIS_TABLE10_SAVING}
+#: The two zero-swash drag settings the study reports (see `Regularization.drag_cutoff`).
+DRAG_SETTINGS = {"default": DEFAULT_REGULARIZATION, "raw_zero_swash": RAW_ZERO_SWASH}
+
+
+def run_all(out_dir: Path, drag_settings: tuple[str, ...] = tuple(DRAG_SETTINGS)
+            ) -> dict[str, Any]:
+    """The four cases under each zero-swash drag setting, Table 11 and Table 10 beside the
+    thesis. Plots and trajectories are written for the default setting."""
+    report: dict[str, Any] = {"settings": {}}
+    for setting in drag_settings:
+        params = SwingParameters(regularization=DRAG_SETTINGS[setting])
+        cases: dict[str, Any] = {}
+        for control in ("velocity", "position"):
+            for motor in ("fixed", "variable"):
+                folder = (out_dir / f"{control}_{motor}" if setting == "default" else None)
+                summary, _ = run_case(SwingCase(control, motor, params=params), folder)
+                cases[f"{control}_{motor}"] = summary
+        report["settings"][setting] = {
+            "cases": cases,
+            "velocity_input_energy_saving_J":
+                cases["velocity_fixed"]["E_in_J"] - cases["velocity_variable"]["E_in_J"],
+            "velocity_output_energy_difference_J":
+                cases["velocity_fixed"]["E_out_J"] - cases["velocity_variable"]["E_out_J"],
+        }
+    report["thesis"] = {"table11_percent": {f"{c}_{m}": v for (c, m), v in
+                                            THESIS_TABLE11.items()},
+                        "table10_input_saving_J": THESIS_TABLE10_SAVING,
+                        "table10_output_difference_J": THESIS_TABLE10_OUTPUT_DIFFERENCE}
+    out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "summary.json").write_text(json.dumps(report, indent=2))
     return report
 
 
 def format_table(report: dict[str, Any]) -> str:
-    lines = ["Cumulative efficiency over the work cycle (Table 11)",
-             f"{'case':<28}{'hydrocomp':>11}{'thesis':>9}{'E_in [kJ]':>11}"
-             f"{'RMS err':>14}{'peak p':>10}{'wall':>8}"]
-    for s in report["cases"].values():
-        thesis = THESIS_TABLE11[(s["control"], s["motor"])]
+    """Table 11 (both drag settings side by side) and Table 10 beside the thesis."""
+    settings = list(report["settings"])
+    head = "".join(f"{name:>16}" for name in settings)
+    lines = ["Cumulative efficiency over the work cycle (Table 11) [%], by zero-swash drag",
+             f"{'case':<28}{head}{'thesis':>9}{'RMS err':>14}{'peak p':>10}"]
+    first = report["settings"][settings[0]]["cases"]
+    for key, s in first.items():
+        values = "".join(f"{100 * report['settings'][n]['cases'][key]['cumulative_efficiency']:>15.2f}%"
+                         for n in settings)
         lines.append(
-            f"{s['control'] + ' PID, ' + s['motor'] + ' motor':<28}"
-            f"{100 * s['cumulative_efficiency']:>10.2f}%{thesis:>8.2f}%"
-            f"{s['E_in_J'] / 1e3:>11.1f}"
+            f"{s['control'] + ' PID, ' + s['motor'] + ' motor':<28}{values}"
+            f"{THESIS_TABLE11[(s['control'], s['motor'])]:>8.2f}%"
             f"{s['rms_error']:>9.1f} {s['tracking_unit']:<4}"
-            f"{s['peak_pressure_Pa'] / 1e6:>7.1f}MPa{s['simulation_wall_time_s']:>7.2f}s")
+            f"{s['peak_pressure_Pa'] / 1e6:>7.1f}MPa")
     lines.append("")
-    lines.append("Input energy saved by the variable motor under velocity control (Table 10): "
-                 f"{report['velocity_input_energy_saving_J'] / 1e3:.1f} kJ "
-                 f"(thesis {THESIS_TABLE10_SAVING / 1e3:.1f} kJ)")
+    lines.append("Variable motor against fixed, velocity control (Table 10) [kJ]:")
+    for n in settings:
+        r = report["settings"][n]
+        lines.append(f"  {n:<16} input saved {r['velocity_input_energy_saving_J'] / 1e3:8.1f}, "
+                     f"output difference {r['velocity_output_energy_difference_J'] / 1e3:8.1f}")
+    lines.append(f"  {'thesis':<16} input saved {THESIS_TABLE10_SAVING / 1e3:8.1f}, "
+                 f"output difference {THESIS_TABLE10_OUTPUT_DIFFERENCE / 1e3:8.1f}")
     return "\n".join(lines)
 
 

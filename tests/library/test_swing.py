@@ -1,4 +1,5 @@
-"""The swing-drive study: energy balance, completion and tracking of the four cases."""
+"""The swing-drive study: energy balance, completion, tracking and the controller settings of
+the four cases on the default work cycle."""
 
 from __future__ import annotations
 
@@ -9,13 +10,16 @@ import pytest
 
 from hydrocomp.design.lookup import DisplacementTable
 from hydrocomp.library.excavator import (
+    TABLE8,
     SwingCase,
+    study_gains,
     swing_plant,
-    work_cycle,
+    table8_gains,
 )
 from hydrocomp.library.swing_study import run_case
 
 CASES = [(c, m) for c in ("velocity", "position") for m in ("fixed", "variable")]
+RPM = math.pi / 30
 
 
 @pytest.fixture(scope="module")
@@ -28,27 +32,62 @@ def test_energy_balance_closes(results, control, motor):
     summary, _ = results[(control, motor)]
     assert summary["completed"]
     assert summary["duration_s"] == pytest.approx(160.0)
-    # E_in - E_load - losses - change of stored energy, relative to E_in: below 0.5 %.
-    assert abs(summary["energy_balance_residual_J"]) < 5e-3 * summary["E_in_J"]
+    # E_in - E_load - losses - change of stored energy (kinetic, compression), all
+    # quadratures of the same DAE: below 1e-6 of E_in.
+    assert abs(summary["energy_balance_residual_J"]) < 1e-6 * summary["E_in_J"]
     assert all(v >= -1e-6 * summary["E_in_J"] for v in summary["losses_J"].values())
     assert 0.0 < summary["cumulative_efficiency"] < 1.0
 
 
+def test_table8_reading_in_ideal_form():
+    # Degrees of pump swash per unit of error, parallel form K_P + K_I/s + K_D s, as the
+    # ideal form k (1 + 1/(Ti s) + Td s) on the swash fraction (x = alpha / 17 deg).
+    for (control, motor), (KP, KI, KD) in TABLE8.items():
+        g = table8_gains(control, motor)
+        unit = 1.0 if control == "position" else RPM  # rad (Fig 36), rpm (Fig 40)
+        assert g.k == pytest.approx(KP / 17.0 / unit)
+        assert g.k / g.Ti == pytest.approx(KI / 17.0 / unit)
+        assert g.k * g.Td == pytest.approx(KD / 17.0 / unit)
+        assert g.Tt == pytest.approx(math.sqrt(g.Ti * g.Td))
+        assert study_gains(control, motor) == g
+    with pytest.raises(ValueError, match="error_unit"):
+        table8_gains("velocity", "fixed", "furlongs")
+
+
 @pytest.mark.parametrize("motor", ["fixed", "variable"])
-def test_velocity_control_tracks_where_the_pump_is_not_saturated(results, motor):
+def test_velocity_drive_saturates_in_the_fast_phases(results, motor):
+    # Sec 5.3: both drives "fail to reach the upper limits of this desired velocity ... the
+    # pump reaches the maximum flow limit and each controller reaches its saturation limit".
     summary, res = results[("velocity", motor)]
-    assert summary["rms_error_unsaturated"] < 40.0  # rpm, against speeds of 200-1800 rpm
-    # In the constant-speed phases (20-24 s loaded swing at 1800 rpm) the speed holds.
-    window = (res.t > 20.0) & (res.t < 24.0)
-    np.testing.assert_allclose(res["motor_speed.w"][window] * 30 / math.pi, 1800.0, atol=40.0)
+    fast = res["desired.y"] > 1999 * RPM
+    assert np.mean(res["pump.swash_fraction"][fast] > 1 - 1e-3) > 0.5
+    assert np.max(res["motor_speed.w"][fast]) < 2000 * RPM + 40 * RPM
+    # In the slow phases (500 rpm) the speed is held.
+    window = (res.t > 10.0) & (res.t < 20.0)
+    np.testing.assert_allclose(res["motor_speed.w"][window] / RPM, 500.0, atol=40.0)
 
 
 @pytest.mark.parametrize("motor", ["fixed", "variable"])
-def test_position_control_reaches_each_target(results, motor):
-    _, res = results[("position", motor)]
-    angle = np.degrees(res["swing_angle.angle"])
-    assert angle[np.searchsorted(res.t, 79.0)] == pytest.approx(180.0, abs=15.0)
-    assert angle[-1] == pytest.approx(360.0, abs=15.0)
+def test_position_pid_follows_the_moving_target_without_saturating(results, motor):
+    summary, res = results[("position", motor)]
+    # Figs 32-33, sec 5.3: the position PIDs do not reach the pump's saturation limit.
+    assert np.max(res["pump.swash_fraction"]) < 1 - 1e-3
+    # The target ends at 111 rad (integral of the cycle through the gear, its header). The
+    # slow integral (Ti = 38 s, 22 s) lets the position fall behind in the first half
+    # (measured: 10.4 rad on average up to 80 s) and catch up in the second (1.6-1.8 rad on
+    # average from 100 s on, 1.2-3.2 rad at 160 s).
+    lag = res["desired.y"] - res["swing_angle.angle"]
+    early, late = res.t < 80.0, res.t > 100.0
+    assert np.mean(lag[late]) < 0.3 * np.mean(lag[early])
+    assert abs(lag[-1]) < 0.05 * res["desired.y"][-1]
+
+
+def test_variable_motor_at_full_swash_within_seconds_under_position_control(results):
+    # Sec 5.3: "In approximately 3.5 seconds, the motor swash plate angle of the variable
+    # displacement motor model reaches its maximum limit of 17 degrees."
+    _, res = results[("position", "variable")]
+    angle = np.degrees(res["motor.swash_angle"])
+    assert res.t[np.argmax(angle > 16.9)] < 5.0
 
 
 def test_variable_motor_follows_the_table_and_the_pressure_override(results):
@@ -59,16 +98,6 @@ def test_variable_motor_follows_the_table_and_the_pressure_override(results):
     assert np.any(high), "the cycle should reach the override pressure"
     # At high pressure the override adds 6.5 deg on top of the table value.
     assert np.min(x_m[high]) > 6.0 / 17.0
-
-
-def test_work_cycle_is_data():
-    cycle = work_cycle()
-    assert cycle.duration == 160.0
-    assert cycle.load_torque(0.0) == pytest.approx(25.0)  # Table 9
-    assert cycle.load_torque.values.min() >= 0.0 and cycle.load_torque.values.max() <= 200.0
-    assert cycle.speed.values.max() * 30 / math.pi <= 2000.0
-    restricted = cycle.restricted_speed(600, 1400)
-    assert restricted.speed.values.min() * 30 / math.pi == pytest.approx(600.0)
 
 
 def test_open_loop_plant_inputs():
@@ -85,12 +114,23 @@ def test_thesis_table_interpolates_its_own_values():
     assert float(f([1.0, 400.0])) == pytest.approx(0.9571)
 
 
-def test_table_fed_by_motor_torque_avoids_the_relief_valve(results):
-    summary_load, _ = results[("velocity", "variable")]
-    summary_motor, _ = run_case(SwingCase("velocity", "variable", schedule_torque="motor"))
-    # The load-torque table undersizes the motor while it accelerates the inertia.
-    assert summary_load["losses_J"]["relief_loss"] > 10 * summary_motor["losses_J"]["relief_loss"]
-    assert summary_motor["E_in_J"] < summary_load["E_in_J"]
+def test_schedule_is_indexed_by_the_filtered_motor_torque(results):
+    # Sec 3.6: the table is "based on motor speed and torque" (Fig 25's axis: motor torque).
+    _, res = results[("velocity", "variable")]
+    f = DisplacementTable.thesis().interpolant()
+    ratio = np.clip(res["motor_speed.w"] / (2000 * RPM), 0.25, 1.0)
+    torque = np.clip(res["torque_filter.y"], 10.0, 400.0)
+    optimum = np.array([float(f([r, T])) for r, T in zip(ratio, torque)])
+    override = 6.5 / 17.0 * 0.5 * (1 + np.tanh((res["hose.p"] - 31.5e6) / 0.5e6))
+    expected = np.clip(optimum + override, 0.05, 1.0)
+    np.testing.assert_allclose(np.degrees(res["motor.swash_angle"]) / 17.0, expected,
+                               atol=1e-6)
+    # The filter follows the motor's torque (0.2 s lag), not the load's.
+    assert np.max(np.abs(res["torque_filter.y"] - res["load_sensor.torque"])) > 100.0
+    summary_load, _ = run_case(SwingCase("velocity", "variable", schedule_torque="load"))
+    assert summary_load["completed"]
+    with pytest.raises(ValueError, match="schedule_torque"):
+        run_case(SwingCase("velocity", "variable", schedule_torque="pump"))
 
 
 @pytest.mark.parametrize("control,motor", CASES)

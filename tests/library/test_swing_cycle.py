@@ -1,0 +1,157 @@
+"""The default work cycle against the thesis's evidence (its CSV header cites each passage),
+the held-targets alternative, and Tables 10-11 under both zero-swash drag settings."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import cumulative_trapezoid
+
+from hydrocomp import simulate
+from hydrocomp.components.efficiency import (
+    DEFAULT_REGULARIZATION,
+    RAW_ZERO_SWASH,
+    THESIS_PUMP_LAW,
+    Regularization,
+)
+from hydrocomp.design.lookup import TABLE_3_SPEED_RATIOS
+from hydrocomp.library.excavator import (
+    SwingCase,
+    SwingParameters,
+    initial_conditions,
+    swing_circuit,
+    swing_plant,
+    work_cycle,
+)
+from hydrocomp.library.swing_study import (
+    THESIS_TABLE10_SAVING,
+    THESIS_TABLE11,
+    format_table,
+    run_all,
+)
+
+RPM = math.pi / 30
+PARAMS = SwingParameters()
+
+
+def full_swash_speed(load_torque: float) -> float:
+    """Steady motor speed [rad/s] of the fixed-motor plant with the pump at full swash."""
+    model = swing_plant("fixed").compile()
+    res = simulate(model, 30.0, dt=0.1, initial=initial_conditions(),
+                   inputs={"pump.swash_fraction": 1.0, "load.torque_input": load_torque})
+    w = res["motor_speed.w"]
+    assert abs(w[-1] - w[-11]) < 1e-3 * w[-1], "not settled"
+    return float(w[-1])
+
+
+def test_top_speed_is_beyond_what_the_pump_delivers():
+    # Sec 5.3: the drives "fail to reach the upper limits of this desired velocity" because
+    # "the pump reaches the maximum flow limit": the cycle's top speed must be out of reach.
+    cycle = work_cycle()
+    top = cycle.speed.values.max()
+    assert top == pytest.approx(2000 * RPM)  # the top of Fig 6's axis
+    for load in np.unique(cycle.load_torque.values):
+        assert full_swash_speed(load) < top, load
+
+
+def test_no_slow_phase_below_the_lowest_table_3_speed_ratio():
+    cycle = work_cycle()
+    ratios = cycle.speed.values / PARAMS.pump_speed
+    assert ratios.min() >= TABLE_3_SPEED_RATIOS[0] - 1e-12  # 0.25, Tables 2-3
+    assert TABLE_3_SPEED_RATIOS[0] == 0.25
+
+
+def test_load_torque_within_fig7_and_shifted_twenty_seconds():
+    cycle = work_cycle()
+    values = cycle.load_torque.values
+    assert values.min() >= 0.0 and values.max() <= 200.0  # Fig 7's axis
+    # Sec 5.1: the disturbance while digging and carrying, i.e. on [0, 40) and [80, 120) s of
+    # the speed cycle; sec 5.3: started twenty seconds sooner, so on [-20, 20), [60, 100),
+    # [140, 180) s.
+    t = np.arange(0.0, 160.0, 0.5)
+    expected = np.where(((t + 20.0) % 80.0) < 40.0, 200.0, 25.0)
+    np.testing.assert_array_equal(cycle.load_torque(t), expected)
+    # The slow (dig, dump) and fast (loaded swing, empty return) phases it is shifted from.
+    for t0 in (0.0, 80.0):
+        assert cycle.speed(t0 + 12.0) == pytest.approx(500 * RPM)   # dig
+        assert cycle.speed(t0 + 32.0) == pytest.approx(2000 * RPM)  # loaded swing
+        assert cycle.speed(t0 + 52.0) == pytest.approx(500 * RPM)   # dump
+        assert cycle.speed(t0 + 72.0) == pytest.approx(2000 * RPM)  # empty return
+
+
+def test_position_target_is_the_continuous_integral_of_the_speed():
+    cycle = work_cycle()
+    assert cycle.angle is None
+    t = np.linspace(0.0, 160.0, 160_001)
+    reference = cumulative_trapezoid(cycle.speed(t), t, initial=0.0) / PARAMS.gear_ratio
+    np.testing.assert_allclose(cycle.target_angle(t), reference, atol=1e-6)
+    # Fig 36's axis, "Excavator Position (rad)" 0-120: the target ends between 100 and 120.
+    assert 100.0 < cycle.target_angle(160.0) <= 120.0
+    # The circuit integrates the same target as a state: continuous, and equal to it.
+    model = swing_circuit(SwingCase("position", "fixed")).compile()
+    res = simulate(model, 160.0, dt=0.05, initial=initial_conditions())
+    desired = res["desired.y"]
+    np.testing.assert_allclose(desired, cycle.target_angle(res.t), atol=1e-4)
+    # No jump: between samples it moves at most (top speed / gear) x sample time.
+    assert np.max(np.abs(np.diff(desired))) <= 2000 * RPM / 166.0 * 0.05 * (1 + 1e-3)
+
+
+def test_held_targets_cycle_is_kept_as_an_alternative():
+    old = work_cycle("held_targets")
+    assert old.angle is not None and old.duration == 160.0
+    assert np.degrees(old.angle.values.max()) == pytest.approx(360.0)
+    assert old.speed.values.min() / PARAMS.pump_speed == pytest.approx(0.1)
+    with pytest.raises(FileNotFoundError, match="neither a named cycle"):
+        work_cycle("no_such_cycle")
+
+
+def test_rescaled_cycle_keeps_the_shape():
+    cycle = work_cycle()
+    robust = cycle.rescaled_speed(600.0, 1400.0)
+    assert robust.speed.values.min() == pytest.approx(600 * RPM)
+    assert robust.speed.values.max() == pytest.approx(1400 * RPM)
+    np.testing.assert_array_equal(robust.speed.times, cycle.speed.times)
+    np.testing.assert_array_equal(robust.load_torque.values, cycle.load_torque.values)
+
+
+def test_zero_swash_drag_is_an_explicit_parameter():
+    w, mu = PARAMS.pump_speed, PARAMS.viscosity
+    D = PARAMS.pump_displacement
+    own_term = THESIS_PUMP_LAW.Cc * mu * w * D  # the law's viscous drag, 18.7 N m
+    reg = DEFAULT_REGULARIZATION
+    # Default: the own term divided by 1 - loss_limit (step 6 of Regularization's docs).
+    drag = reg.zero_swash_drag(THESIS_PUMP_LAW, 10e6, w, mu, D)
+    assert drag == pytest.approx(own_term / (1 - reg.loss_limit), rel=0.01)
+    # Raw form T = x D P / eta_t: nothing at x = 0.
+    assert RAW_ZERO_SWASH.zero_swash_drag(THESIS_PUMP_LAW, 10e6, w, mu, D) == 0.0
+    # Above the cutoff the two settings agree: at x = 0.14 (the pump in the slow phases)
+    # the fade factor x^2/(x^2 + (1/140)^2) is 0.9974.
+    ratio_default = reg.divided_loss_ratio(0.6, 0.14)
+    ratio_raw = RAW_ZERO_SWASH.divided_loss_ratio(0.6, 0.14)
+    assert ratio_raw == pytest.approx(ratio_default * 0.14**2 / (0.14**2 + (1 / 140) ** 2))
+    with pytest.raises(ValueError, match="drag_cutoff"):
+        Regularization(drag_cutoff=-0.1)
+
+
+def test_tables_10_and_11_beside_the_thesis_under_both_drag_settings(tmp_path):
+    report = run_all(tmp_path, )
+    assert set(report["settings"]) == {"default", "raw_zero_swash"}
+    text = format_table(report)
+    for setting in report["settings"].values():
+        for summary in setting["cases"].values():
+            assert summary["completed"]
+            assert abs(summary["energy_balance_residual_J"]) < 1e-6 * summary["E_in_J"]
+    default = report["settings"]["default"]["cases"]
+    raw = report["settings"]["raw_zero_swash"]["cases"]
+    for key in default:
+        # Without the zero-swash drag the pump takes less: E_in falls, E_out is the same
+        # motion (within 0.5 %).
+        assert raw[key]["E_in_J"] < default[key]["E_in_J"], key
+        assert raw[key]["E_out_J"] == pytest.approx(default[key]["E_out_J"], rel=5e-3)
+    for value in THESIS_TABLE11.values():
+        assert f"{value:.2f}%" in text
+    assert f"{THESIS_TABLE10_SAVING / 1e3:.1f}" in text
+    assert "rpm" in text and "rad" in text and "MPa" in text
+    assert (tmp_path / "velocity_variable" / "summary.json").exists()
