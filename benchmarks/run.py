@@ -45,7 +45,13 @@ from hydrocomp.components import (  # noqa: E402
     TorqueSource,
     VariableDisplacementPump,
 )
-from hydrocomp.library.excavator import SwingCase, initial_conditions, swing_circuit  # noqa: E402
+from hydrocomp.library.excavator import (  # noqa: E402
+    DEFAULT_GAINS,
+    SwingCase,
+    initial_conditions,
+    swing_circuit,
+    work_cycle,
+)
 
 RTOL, ATOL = 1e-6, 1e-6  # relative, and absolute per unit of each state's nominal value
 T_END, DT = 160.0, 0.02
@@ -91,7 +97,9 @@ def scipy_cycle(method: str, grid: np.ndarray, rtol: float, atol: float):
 
 def work_cycle_benchmark(repeat: int, rows: list[str]) -> dict:
     grid = np.linspace(0.0, T_END, int(T_END / DT) + 1)
-    model = swing_circuit(SwingCase("velocity", "fixed")).compile()
+    # The workload `swing_numpy.py` mirrors: held-targets cycle, tuned PI gains.
+    model = swing_circuit(SwingCase("velocity", "fixed", gains=DEFAULT_GAINS["velocity"],
+                                    cycle=work_cycle("held_targets"))).compile()
     init = initial_conditions()
 
     # Honesty first: at tight tolerances the baseline and the native route agree.

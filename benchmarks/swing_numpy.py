@@ -38,7 +38,9 @@ class SwingVelocityFixed:
                  cycle: WorkCycle | None = None) -> None:
         p = params or SwingParameters()
         self.p = p
-        self.cycle = cycle or work_cycle()
+        # The benchmark's workload: the held-targets cycle under the tuned PI gains (this
+        # right-hand side has no derivative term), as `run.py` builds it.
+        self.cycle = cycle or work_cycle("held_targets")
         self.gains = DEFAULT_GAINS["velocity"]
         # Hose (Hose component defaults): V = pi/4 di^2 L, wall compliance from E, nu, Do, di.
         di, Do, length = 0.0318, 0.0498, 2.7432

@@ -216,20 +216,45 @@ def design_summary(d: RobustDesign) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------- in the work cycle
-def controller_component(design: RobustDesign, trim: float,
-                         name: str = "controller") -> StateSpaceController:
+def conditioning_gain(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: float,
+                      gain: float) -> np.ndarray:
+    """Back-calculation gain L of Hanus's conditioning technique (Hanus, Kinnaert and
+    Henrotte 1987) for ``dx/dt = A x + B e``, ``v = gain (C x + D e)``: the controller is
+    driven by the error that would have produced the limited output, e + (y - v)/(gain D),
+    so ``L = B / (gain D)``. While the output is held at a limit the states then move with
+    ``A - B C / D``, the controller's zeros, which must be stable; otherwise a ValueError
+    names them (a wrong anti-windup would be worse than none)."""
+    if abs(D) < 1e-12 * max(1.0, float(np.max(np.abs(B))) * float(np.max(np.abs(C)))):
+        raise ValueError("conditioning_gain: the controller has no direct feedthrough "
+                         "(D = 0); Hanus's conditioning needs D != 0")
+    held = np.asarray(A) - np.outer(B, C) / D
+    zeros = np.linalg.eigvals(held)
+    if np.max(zeros.real) >= 0:
+        raise ValueError(f"conditioning_gain: the controller has zeros in the closed right "
+                         f"half-plane ({zeros[zeros.real >= 0]}), so its conditioned states "
+                         f"would diverge at a limit")
+    return np.asarray(B, dtype=float).ravel() / (gain * D)
+
+
+def controller_component(design: RobustDesign, trim: float, name: str = "controller",
+                         anti_windup: bool = True) -> StateSpaceController:
     """The reduced controller as a `StateSpaceController` on e = desired - measured [SI]:
     the input is converted to the design's output unit, the output from degrees to the pump
     swash fraction (the component's `gain`), `trim` [1] is added (the nominal steady pump
     fraction; the controller's lag at w_B A is not an integrator) and the output is limited
-    to [0, 1]."""
+    to [0, 1]. With `anti_windup` its states are conditioned on the limited output
+    (`conditioning_gain`)."""
     ct = require_control()
     K = design.controller
     scale = OUTPUT_UNITS[design.plants.output_unit]
     K = ct.ss(K.A, np.asarray(K.B) * scale, K.C, np.asarray(K.D) * scale)
     max_angle_deg = math.degrees(design.plants.pump_max_swash_angle)
-    return StateSpaceController(name, A=K.A, B=K.B, C=K.C, D=K.D, offset=trim,
-                                gain=1.0 / max_angle_deg, y_min=0.0, y_max=1.0)
+    A, B, C = np.asarray(K.A), np.asarray(K.B).ravel(), np.asarray(K.C).ravel()
+    D = float(np.asarray(K.D).ravel()[0])
+    L = conditioning_gain(A, B, C, D, 1.0 / max_angle_deg) if anti_windup else None
+    return StateSpaceController(name, A=A, B=B.reshape(-1, 1), C=C.reshape(1, -1), D=D,
+                                offset=trim, gain=1.0 / max_angle_deg, y_min=0.0, y_max=1.0,
+                                anti_windup=L)
 
 
 def robust_velocity_circuit(controller: StateSpaceController, case: SwingCase) -> System:
@@ -238,21 +263,26 @@ def robust_velocity_circuit(controller: StateSpaceController, case: SwingCase) -
     return swing_circuit(replace(case, control="velocity"), controller=controller)
 
 
-def run_robust_cycle(design: RobustDesign, case: SwingCase, rtol: float = 1e-6,
-                     atol: float = 1e-6) -> tuple[dict[str, Any], SimulationResult]:
+def run_robust_cycle(design: RobustDesign, case: SwingCase, rtol: float = 1e-7,
+                     atol: float = 1e-7, anti_windup: bool = True
+                     ) -> tuple[dict[str, Any], SimulationResult]:
     """Simulate the reduced velocity controller over the cycle of `case`; the summary has
     the same fields as `swing_study.run_case`."""
     trim = design.plants.states[design.plants.nominal_index].pump_fraction
     summary, res = run_case(replace(case, control="velocity"), rtol=rtol, atol=atol,
-                            controller=controller_component(design, trim))
+                            controller=controller_component(design, trim,
+                                                            anti_windup=anti_windup))
     summary["controller"] = design.name
+    summary["anti_windup"] = anti_windup
     return summary, res
 
 
 def cycle_comparison(designs: dict[str, RobustDesign], motor: str = "variable",
                      out_dir: Path | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The reduced velocity controllers and the PID on the 600-1400 rpm cycle."""
-    cycle = work_cycle().restricted_speed(*ROBUST_SPEED_RANGE)
+    """The reduced velocity controllers, with and without anti-windup, and the PID on the
+    default cycle rebuilt on 600-1400 rpm (`WorkCycle.rescaled_speed`: slow phases at
+    600 rpm, fast at 1400 rpm, same phases, ramps and load torques)."""
+    cycle = work_cycle().rescaled_speed(*ROBUST_SPEED_RANGE)
     case = SwingCase("velocity", motor, cycle=cycle)
     pid_summary, pid_res = run_case(case)
     summaries: dict[str, Any] = {"PID": pid_summary}
@@ -260,6 +290,8 @@ def cycle_comparison(designs: dict[str, RobustDesign], motor: str = "variable",
     for key in ("velocity_additive", "velocity_multiplicative"):
         if key in designs:
             summaries[key], results[key] = run_robust_cycle(designs[key], case)
+            summaries[f"{key}_no_anti_windup"], results[f"{key}_no_anti_windup"] = (
+                run_robust_cycle(designs[key], case, anti_windup=False))
     for key, res in results.items():
         summaries[key].update(cycle_figures(res))
     return summaries, results

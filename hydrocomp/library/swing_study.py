@@ -191,8 +191,9 @@ def format_table(report: dict[str, Any]) -> str:
              f"{'case':<28}{head}{'thesis':>9}{'RMS err':>14}{'peak p':>10}"]
     first = report["settings"][settings[0]]["cases"]
     for key, s in first.items():
-        values = "".join(f"{100 * report['settings'][n]['cases'][key]['cumulative_efficiency']:>15.2f}%"
-                         for n in settings)
+        efficiencies = [report["settings"][n]["cases"][key]["cumulative_efficiency"]
+                        for n in settings]
+        values = "".join(f"{100 * e:>15.2f}%" for e in efficiencies)
         lines.append(
             f"{s['control'] + ' PID, ' + s['motor'] + ' motor':<28}{values}"
             f"{THESIS_TABLE11[(s['control'], s['motor'])]:>8.2f}%"

@@ -28,6 +28,10 @@ from hydrocomp.simulate import SimulationResult, simulate
 
 from .conftest import OscillatorModel, reference_solution
 
+#: The first 20 s of the held-targets cycle include a fast swing; the default cycle digs at
+#: 500 rpm until 22 s. Tuned PI gains on both sides.
+CYCLE = work_cycle("held_targets")
+
 CONNECTIONS = [("plant.motor_speed.w", "controller.measurement"),
                ("controller.y", "plant.pump.swash_fraction")]
 SIGNALS = {"motor speed": ("plant.motor_speed.w", "motor_speed.w"),
@@ -40,7 +44,7 @@ def controller_side() -> System:
     s = System("controller_side")
     s.add(PID("controller", k=gains.k, Ti=gains.Ti, Td=gains.Td, Nd=gains.Nd, Tt=gains.Tt,
               y_min=0.0, y_max=1.0, error_nominal=10.0),
-          TableSource("desired", table=work_cycle().speed, unit="rad/s"))
+          TableSource("desired", table=CYCLE.speed, unit="rad/s"))
     s.connect(s.desired.y, s.controller.setpoint)
     return s
 
@@ -59,7 +63,8 @@ def controller():
 
 
 def monolithic(t_end: float) -> SimulationResult:
-    return simulate(swing_circuit(SwingCase("velocity", "fixed")), t_end, dt=0.01,
+    case = SwingCase("velocity", "fixed", gains=DEFAULT_GAINS["velocity"], cycle=CYCLE)
+    return simulate(swing_circuit(case), t_end, dt=0.01,
                     initial=initial_conditions(), rtol=1e-9, atol=1e-9)
 
 
@@ -78,7 +83,7 @@ def cosimulate_swing(plant, controller, t_end: float, step: float,
                      extrapolation: str = "hold") -> SimulationResult:
     return cosimulate(controller, {"plant": plant}, CONNECTIONS, t_end=t_end, step=step,
                       extrapolation=extrapolation,
-                      inputs={"plant.load.torque_input": work_cycle().load_torque})
+                      inputs={"plant.load.torque_input": CYCLE.load_torque})
 
 
 def convergence_table(plant, controller, t_end: float, steps: tuple[float, ...],

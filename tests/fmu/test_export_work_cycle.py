@@ -14,6 +14,7 @@ import pytest
 
 from hydrocomp import TimeTable, simulate
 from hydrocomp.library.excavator import (
+    DEFAULT_GAINS,
     SwingCase,
     initial_conditions,
     swing_circuit,
@@ -24,15 +25,19 @@ from hydrocomp.library.excavator import (
 from .conftest import worst_relative_error
 
 T_END = 20.0
+#: The first 20 s of the held-targets cycle include a fast swing (the default cycle digs at
+#: 500 rpm until 22 s); tuned PI gains.
+CYCLE = work_cycle("held_targets")
 SIGNALS = ["hose.p", "inertia.w"]
 
 
 @pytest.fixture(scope="module")
 def cycle_inputs():
-    closed = simulate(swing_circuit(SwingCase("velocity", "fixed")), T_END, dt=0.1,
+    case = SwingCase("velocity", "fixed", gains=DEFAULT_GAINS["velocity"], cycle=CYCLE)
+    closed = simulate(swing_circuit(case), T_END, dt=0.1,
                       rtol=1e-8, atol=1e-8)
     swash = TimeTable(closed.t, closed["pump.swash_fraction"], "hold")
-    load = work_cycle().load_torque
+    load = CYCLE.load_torque
     return swash, load
 
 

@@ -13,18 +13,42 @@ pytest.importorskip("slycot")
 from hydrocomp.library.robust_study import add_arguments, run, run_robust_study
 
 
-def test_robust_controllers_run_the_restricted_cycle(cycle_runs):
+def test_robust_controllers_run_the_rescaled_cycle(cycle_runs):
     summaries, results = cycle_runs
-    assert set(summaries) == {"PID", "velocity_additive", "velocity_multiplicative"}
+    assert set(summaries) == {"PID", "velocity_additive", "velocity_multiplicative",
+                              "velocity_additive_no_anti_windup",
+                              "velocity_multiplicative_no_anti_windup"}
     for name, s in summaries.items():
         assert s["completed"], name
-        assert abs(s["energy_balance_residual_J"]) < 5e-3 * s["E_in_J"]
+        assert abs(s["energy_balance_residual_J"]) < 1e-6 * s["E_in_J"]
         assert 0.2 < s["cumulative_efficiency"] < 0.8
-        # the speed follows the 600-1400 rpm cycle once the start from rest is over
-        assert s["rms_error_after_start_rpm"] < 40.0, name  # 30-34 rpm measured
+        # The speed follows the 600-1400 rpm cycle once the start from rest is over, within
+        # 80 rpm RMS (55-62 rpm measured): what remains are the 4 s ramps, where the 200 N m
+        # load torque and the one-way flow (no braking) make every controller lag.
+        assert s["rms_error_after_start_rpm"] < 80.0, name
         res = results[name]
         swash = res["pump.swash_fraction"]
         assert np.all(swash >= -1e-9) and np.all(swash <= 1 + 1e-9)
+    for key in ("velocity_additive", "velocity_multiplicative"):
+        # Conditioned on the limited output, the states stop winding up: the pump spends less
+        # time at a limit than without anti-windup.
+        conditioned, free = summaries[key], summaries[f"{key}_no_anti_windup"]
+        assert conditioned["pump_saturated_fraction"] < free["pump_saturated_fraction"], key
+
+
+def test_conditioning_gain_is_hanus_and_refuses_unstable_zeros():
+    from hydrocomp.library.robust_study import conditioning_gain
+
+    A, B, C, D, gain = np.array([[-1.0]]), np.array([2.0]), np.array([3.0]), 0.5, 0.1
+    L = conditioning_gain(A, B, C, D, gain)
+    # e + (y - v)/(gain D) in place of e: L = B/(gain D).
+    np.testing.assert_allclose(L, B / (gain * D))
+    # Held at a limit the state moves with A - B C/D = -1 - 12 < 0 here; with C = -3 the
+    # zero is at +11, and the gain is refused.
+    with pytest.raises(ValueError, match="right"):
+        conditioning_gain(A, B, -C, D, gain)
+    with pytest.raises(ValueError, match="D = 0"):
+        conditioning_gain(A, B, C, 0.0, gain)
 
 
 def test_summary_json(designs, cycle_runs, tmp_path, monkeypatch):
