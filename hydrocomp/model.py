@@ -417,6 +417,7 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
     solved_defs: list[ca.SX] = []
     alg_res: list[ca.SX] = []
     alg_vars: list[int] = []
+    reference = _ReferencePoint(flat)
     for block in blocks:
         v = ca.vertcat(*[W[eq_var[i]] for i in block])
         r = ca.vertcat(*[residuals[i] for i in block])
@@ -425,10 +426,12 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
             if not ca.depends_on(coeff, v) and ca.sprank(coeff.sparsity()) == len(block):
                 # Linear in its unknowns: r = coeff v + rest, solved symbolically.
                 rest = ca.substitute(r, v, ca.SX.zeros(v.shape))
-                sol = -rest / coeff if len(block) == 1 else ca.solve(coeff, -rest)
-                solved_syms.extend(v[k] for k in range(len(block)))
-                solved_defs.extend(sol[k] for k in range(len(block)))
-                continue
+                sol = (-rest / coeff if len(block) == 1
+                       else _solve_linear_block(coeff, rest, reference))
+                if sol is not None:
+                    solved_syms.extend(v[k] for k in range(len(block)))
+                    solved_defs.extend(sol[k] for k in range(len(block)))
+                    continue
         for i in block:
             alg_res.append(residuals[i])
             alg_vars.append(eq_var[i])
@@ -503,6 +506,89 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
         input_names=input_names, output_names=output_names, parameter_names=parameter_names,
         tables=[(v.sym, tb) for v, tb in flat.tables], parameter_decls=decls, report=report,
     )
+
+
+class _ReferencePoint:
+    """A point at which to evaluate symbolic coefficients numerically: parameter values, and
+    for every variable its start value or, when that is zero, a reproducible fraction of its
+    nominal value (so that the right-hand sides of linear blocks are not all zero)."""
+
+    def __init__(self, flat) -> None:
+        rng = np.random.default_rng(20260101)
+        self.values: dict[int, float] = {}
+        for v in flat.variables:
+            self.values[v.sym.element_hash()] = v.start if v.start != 0 else \
+                v.nominal * rng.uniform(0.3, 0.9)
+        self.values.update((pv.sym.element_hash(), pv.value) for pv in flat.parameters)
+        self._rng = rng
+
+    def value(self, sym: ca.SX) -> float:
+        h = sym.element_hash()
+        if h not in self.values:  # derivatives, time
+            self.values[h] = self._rng.uniform(0.3, 0.9)
+        return self.values[h]
+
+    def evaluate(self, exprs: list[ca.SX]) -> list[np.ndarray] | None:
+        syms = ca.symvar(ca.vertcat(*[ca.vec(e) for e in exprs]))
+        f = ca.Function("reference", syms, exprs)
+        try:
+            out = f(*[self.value(s) for s in syms])
+        except RuntimeError:  # an external call that refuses the reference point
+            return None
+        out = out if isinstance(out, (list, tuple)) else [out]
+        return [np.array(o, dtype=float) for o in out]
+
+
+def _power_of_two(x: np.ndarray) -> np.ndarray:
+    return np.exp2(np.round(np.log2(x)))
+
+
+def _solve_linear_block(coeff: ca.SX, rest: ca.SX, reference: _ReferencePoint
+                        ) -> ca.SX | None:
+    """Symbolic solution of ``coeff v + rest = 0``, or None when it cannot be trusted.
+
+    CasADi's symbolic `solve` is a QR factorization without pivoting: on the badly scaled
+    blocks of hydraulic nodes (a row ``der(p) = beta/V q`` with coefficients 1 and 1e11
+    beside a flow balance with coefficients 1) it loses every digit of the small entries.
+    The block is therefore equilibrated first (Ruiz's iterative row and column scaling, in
+    powers of two so that scaling itself is exact) at the reference point, and the symbolic
+    solution is checked there against a pivoted numeric solve; a mismatch keeps the block
+    as algebraic equations for the integrator's own Newton solver.
+    """
+    n = coeff.size1()
+    row = np.ones(n)
+    col = np.ones(n)
+    evaluated = reference.evaluate([coeff, rest])
+    if evaluated is not None and np.all(np.isfinite(evaluated[0])):
+        A = np.abs(evaluated[0])
+        for _ in range(30):
+            scaled = A * row[:, None] * col[None, :]
+            r_max = scaled.max(axis=1)
+            c_max = scaled.max(axis=0)
+            r_max[r_max == 0] = 1.0
+            c_max[c_max == 0] = 1.0
+            if np.all(np.abs(np.log2(r_max)) < 1) and np.all(np.abs(np.log2(c_max)) < 1):
+                break
+            row /= _power_of_two(np.sqrt(r_max))
+            col /= _power_of_two(np.sqrt(c_max))
+    R, C = ca.diag(ca.DM(row)), ca.diag(ca.DM(col))
+    sol = C @ ca.solve(R @ coeff @ C, -(R @ rest))
+    if evaluated is None:
+        return sol
+    A, b = evaluated
+    if not np.all(np.isfinite(A)) or not np.all(np.isfinite(b)):
+        return sol
+    with np.errstate(all="ignore"):
+        if np.linalg.cond(A * row[:, None] * col[None, :]) > 1e10:
+            return sol  # singular at the start point: nothing to check against
+        expected = np.linalg.solve(A, -b).ravel()
+    got = reference.evaluate([sol])
+    if got is None:
+        return sol
+    scale = np.maximum(np.abs(expected), np.abs(expected).max() * 1e-12 + 1e-300)
+    if np.max(np.abs(got[0].ravel() - expected) / scale) > 1e-8:
+        return None
+    return sol
 
 
 def _contains_call(expr: ca.SX) -> bool:
