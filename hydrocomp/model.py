@@ -532,10 +532,9 @@ class _ReferencePoint:
         syms = ca.symvar(ca.vertcat(*[ca.vec(e) for e in exprs]))
         f = ca.Function("reference", syms, exprs)
         try:
-            out = f(*[self.value(s) for s in syms])
+            out = f.call([self.value(s) for s in syms])
         except RuntimeError:  # an external call that refuses the reference point
             return None
-        out = out if isinstance(out, (list, tuple)) else [out]
         return [np.array(o, dtype=float) for o in out]
 
 
