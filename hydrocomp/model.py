@@ -584,8 +584,10 @@ def _solve_linear_block(coeff: ca.SX, rest: ca.SX, reference: _ReferencePoint
     got = reference.evaluate([sol])
     if got is None:
         return sol
-    scale = np.maximum(np.abs(expected), np.abs(expected).max() * 1e-12 + 1e-300)
-    if np.max(np.abs(got[0].ravel() - expected) / scale) > 1e-8:
+    # Compared in the equilibrated unknowns, where the components are of one magnitude
+    # (a derivative that is zero by cancellation of flows is then judged against them).
+    error = np.abs(got[0].ravel() - expected) / col
+    if error.max() > 1e-8 * (np.abs(expected / col).max() + 1e-300):
         return None
     return sol
 
