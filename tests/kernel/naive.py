@@ -1,0 +1,144 @@
+"""An independent route from a flattened system to state derivatives, for differential tests.
+
+It uses none of the compiler's stages (no alias elimination, matching, index reduction,
+block-triangular order or symbolic solve): the flattened residuals ``F(t, x', x, z, u, p)``
+and their total time derivative ``dF/dt`` (the derivative array of Campbell, 1993) are
+solved together by Gauss-Newton with minimum-norm steps for
+``y = (x', z, x'', z')`` at given values of the differentiated variables x. Where the DAE
+has index at most 2 (constraints between states, as rigid couplings and merged volumes
+make), x' and z are uniquely determined by this array even though x'' and z' are not; the
+solver checks that uniqueness (the null space of the Jacobian has no component along x'
+and z) instead of assuming it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from hydrocomp import time
+from hydrocomp.flatten import FlatSystem
+from hydrocomp.variables import derivative_symbol
+
+
+class NaiveRouteError(AssertionError):
+    """The naive route found no unique solution at the given point."""
+
+
+@dataclass
+class NaiveSolution:
+    derivatives: dict[str, float]  # name of a differentiated variable -> its derivative
+    algebraic: dict[str, float]  # name of every other unknown -> its value
+    residual: float  # scaled infinity norm of F and dF/dt at the solution
+
+
+class NaiveRoute:
+    """Built once per flattened system; `solve` at any number of points."""
+
+    def __init__(self, flat: FlatSystem) -> None:
+        self.flat = flat
+        name = flat.name_of
+        known = {v.sym.element_hash() for v in flat.inputs}
+        F = ca.vertcat(*[e.residual for e in flat.equations])
+        differentiated, derivs = [], []
+        for v in flat.variables:
+            d = derivative_symbol(v.sym)
+            if d is not None and ca.depends_on(F, d):
+                differentiated.append(v)
+                derivs.append(d)
+        diff_hashes = {v.sym.element_hash() for v in differentiated}
+        others = [v for v in flat.variables
+                  if v.sym.element_hash() not in diff_hashes | known]
+        self.diff_names = [name(v.sym) for v in differentiated]
+        self.alg_names = [name(v.sym) for v in others]
+        self.input_names = [name(v.sym) for v in flat.inputs]
+        x = ca.vertcat(*[v.sym for v in differentiated]) if differentiated else ca.SX(0, 1)
+        dx = ca.vertcat(*derivs) if derivs else ca.SX(0, 1)
+        z = ca.vertcat(*[v.sym for v in others]) if others else ca.SX(0, 1)
+        ddx = ca.SX.sym("ddx", x.numel())
+        dz = ca.SX.sym("dz", z.numel())
+        u = ca.vertcat(*[v.sym for v in flat.inputs]) if flat.inputs else ca.SX(0, 1)
+        p = ca.vertcat(*[pv.sym for pv in flat.parameters]) if flat.parameters \
+            else ca.SX(0, 1)
+        # Total time derivative along (x, x', z) with the inputs held constant.
+        dF = (ca.jtimes(F, x, dx) + ca.jtimes(F, dx, ddx) + ca.jtimes(F, z, dz)
+              + ca.jacobian(F, time))
+        G = ca.vertcat(F, dF)
+        y = ca.vertcat(dx, z, ddx, dz)
+        self.n_dx, self.n_z = x.numel(), z.numel()
+        jac = ca.jacobian(G, y)
+        self.function = ca.Function("naive", [y, x, u, p, time], [G, jac])
+        self.jac_rows, self.jac_cols = (np.array(a, dtype=int)
+                                        for a in jac.sparsity().get_triplet())
+        self.jac_shape = jac.shape
+        nominal = [max(v.nominal, 1e-300) for v in differentiated]
+        self.scale = np.concatenate([
+            np.array(nominal) * 10.0, [max(v.nominal, 1e-300) for v in others],
+            np.array(nominal) * 100.0, [max(v.nominal, 1e-300) * 10.0 for v in others]])
+        self.z_start = np.array([v.start for v in others], dtype=float)
+        self.p = np.array([pv.value for pv in flat.parameters], dtype=float)
+        self.checked_uniqueness = False
+
+    def solve(self, x: dict[str, float], u: dict[str, float], t: float = 0.0,
+              y_guess: np.ndarray | None = None, max_iter: int = 25) -> NaiveSolution:
+        xv = np.array([x[n] for n in self.diff_names], dtype=float)
+        uv = np.array([u[n] for n in self.input_names], dtype=float)
+        n = self.scale.size
+        if y_guess is None:
+            y_guess = np.zeros(n)
+            y_guess[self.n_dx:self.n_dx + self.n_z] = self.z_start
+        y = np.array(y_guess, dtype=float)
+
+        def evaluate(y: np.ndarray):
+            """Residuals and Jacobian scaled by rows, columns scaled by the larger of the
+            nominal value and the current magnitude of each unknown."""
+            G, nz = self.function(y, xv, uv, self.p, t)
+            J = np.zeros(self.jac_shape)
+            J[self.jac_rows, self.jac_cols] = nz.nonzeros()
+            D = np.maximum(self.scale, np.abs(y))
+            J *= D[None, :]
+            row = np.abs(J).max(axis=1)
+            row[row == 0] = 1.0
+            return G.full().ravel() / row, J / row[:, None], D
+
+        G, J, D = evaluate(y)
+        norm = np.abs(G).max(initial=0.0)
+        for _ in range(max_iter):
+            if norm < 1e-13:
+                break
+            step = D * scipy.linalg.lstsq(J, -G, cond=1e-13, lapack_driver="gelsy")[0]
+            lam = 1.0
+            while True:
+                G_new, J_new, D_new = evaluate(y + lam * step)
+                norm_new = np.abs(G_new).max(initial=0.0)
+                if np.isfinite(norm_new) and (norm_new < norm or lam < 1e-2):
+                    break
+                lam /= 4
+            converged_step = np.all(np.abs(lam * step) <= 1e-15 * D)
+            y, G, J, D, norm = y + lam * step, G_new, J_new, D_new, norm_new
+            if converged_step:
+                break
+        if not norm < 1e-10:
+            raise NaiveRouteError(f"no solution of F = 0, dF/dt = 0 (scaled residual {norm:.3g})")
+        if not self.checked_uniqueness:
+            self._check_uniqueness(J)
+            self.checked_uniqueness = True
+        k = self.n_dx + self.n_z
+        return NaiveSolution(dict(zip(self.diff_names, y[:self.n_dx])),
+                             dict(zip(self.alg_names, y[self.n_dx:k])), norm)
+
+    def _check_uniqueness(self, J: np.ndarray) -> None:
+        """No null direction of the derivative array's Jacobian may move x' or z (checked
+        at the first point: the rank is structural away from singular points)."""
+        _, sigma, vt = np.linalg.svd(J)
+        rank = int(np.sum(sigma > sigma[0] * 1e-10)) if sigma.size else 0
+        null = vt[rank:]
+        k = self.n_dx + self.n_z
+        if null.size and np.abs(null[:, :k]).max() > 1e-7:
+            loose = np.argmax(np.abs(null[:, :k]).max(axis=0))
+            label = (f"der({self.diff_names[loose]})" if loose < self.n_dx
+                     else self.alg_names[loose - self.n_dx])
+            raise NaiveRouteError(f"the derivative array does not determine {label}")

@@ -1,0 +1,60 @@
+"""Differential tests of the compiler: random valid circuits from the component library
+(tests/kernel/circuits.py), each compiled (alias elimination, matching, index reduction,
+block-triangular order, symbolic linear blocks) and compared at random consistent states
+with the naive route of tests/kernel/naive.py (the flattened residuals and their time
+derivative solved numerically for x' and z), to 1e-8 relative scaled by the nominal values.
+
+The default run checks the same 2,000 circuits every time (four families of 500, drawn
+derandomized); ``-m slow`` checks 20,000 new ones at random. A failure is shrunk by
+hypothesis and printed as a runnable program. The counts and the distribution of sizes and
+features print at the end of each test (``-s`` or ``-rP``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from threadpoolctl import threadpool_limits
+
+from .circuits import circuits
+from .differential import Tally, check
+
+FAMILIES = {
+    "hydraulic networks": dict(hydraulic=True, mechanical=False, machines=False),
+    "rotational mechanics": dict(hydraulic=False, mechanical=True, machines=False),
+    "pumps and motors": dict(max_nodes=2),
+    "mixed": dict(),
+}
+
+
+def _run(family: str, examples: int, points: int, record_property, capsys,
+         derandomize: bool) -> None:
+    tally = Tally()
+
+    @settings(max_examples=examples, deadline=None, derandomize=derandomize, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(spec=circuits(**FAMILIES[family]), seed=st.integers(0, 2**32 - 1))
+    def differential(spec, seed):
+        check(spec, np.random.default_rng(seed), points, tally)
+
+    # The dense least-squares solves are small: BLAS threads only contend for the cores.
+    with threadpool_limits(1):
+        differential()
+    text = tally.summary(family)
+    record_property("differential", text)
+    with capsys.disabled():
+        print("\n" + text)
+    assert tally.circuits >= examples * 0.95  # hypothesis may skip a few duplicates
+
+
+@pytest.mark.parametrize("family", list(FAMILIES))
+def test_random_circuits_agree_with_the_naive_route(family, record_property, capsys):
+    _run(family, 500, 1, record_property, capsys, derandomize=True)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", list(FAMILIES))
+def test_many_random_circuits_agree_with_the_naive_route(family, record_property, capsys):
+    _run(family, 5000, 2, record_property, capsys, derandomize=False)
