@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +24,7 @@ from hydrocomp.library.excavator import (
     SwingCase,
     SwingParameters,
     computed_table,
+    study_gains,
     table8_gains,
     work_cycle,
 )
@@ -31,6 +33,11 @@ from hydrocomp.library.swing_study import run_case
 
 def _tuned(control: str, motor: str) -> dict[str, Any]:
     return {"gains": DEFAULT_GAINS[control]}
+
+
+def _tracking_time_ti(control: str, motor: str) -> dict[str, Any]:
+    gains = study_gains(control, motor)
+    return {"gains": replace(gains, Tt=gains.Ti)}
 
 
 def _per_rad_s(control: str, motor: str) -> dict[str, Any]:
@@ -45,6 +52,7 @@ VARIANTS: dict[str, Any] = {
     "table indexed by load torque": {"schedule_torque": "load"},
     "tuned gains instead of Table 8": _tuned,
     "Table 8 velocity gains per rad/s": _per_rad_s,
+    "anti-windup Tt = Ti instead of sqrt(Ti Td)": _tracking_time_ti,
     "held-targets cycle": {"cycle": work_cycle("held_targets")},
     "held-targets cycle, previous defaults": lambda control, motor: {
         "cycle": work_cycle("held_targets"), "schedule_torque": "load",
@@ -126,10 +134,10 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("out/swing_variants"))
     args = parser.parse_args()
     rows = run()
-    print(f"{'variant':<40}{'control':<10}{'fixed':>8}{'variable':>10}{'saving [kJ]':>13}"
+    print(f"{'variant':<44}{'control':<10}{'fixed':>8}{'variable':>10}{'saving [kJ]':>13}"
           f"{'RMS fixed/var':>20}")
     for r in rows:
-        print(f"{r['variant']:<40}{r['control']:<10}{100 * r['fixed_efficiency']:>7.2f}%"
+        print(f"{r['variant']:<44}{r['control']:<10}{100 * r['fixed_efficiency']:>7.2f}%"
               f"{100 * r['variable_efficiency']:>9.2f}%{r['variable_saving_J'] / 1e3:>13.1f}"
               f"{r['fixed_rms_error']:>10.1f}/{r['variable_rms_error']:.1f} "
               f"{r['tracking_unit']}{'' if r['completed'] else '  (did not complete)'}")

@@ -150,6 +150,48 @@ def plot_case(case: SwingCase, res: SimulationResult, out_dir: Path) -> None:
     plt.close(fig)
 
 
+#: Thesis figure numbers of the comparison plots, by control mode.
+THESIS_FIGURES = {"position": "Figs 33, 36-39", "velocity": "Figs 32, 40-43"}
+
+
+def plot_comparison(control: str, results: dict[str, SimulationResult], out_dir: Path) -> None:
+    """The thesis's layout: fixed and variable motor on the same axes, one figure per control
+    mode (tracking, pump swash, pressure, motor swash, cumulative efficiency)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(5, 1, sharex=True, figsize=(8, 11))
+    first = next(iter(results.values()))
+    if control == "velocity":
+        axes[0].plot(first.t, first["desired.y"] * 30 / math.pi, "k--", label="desired")
+        axes[0].set_ylabel("motor speed [rpm]")
+    else:
+        axes[0].plot(first.t, first["desired.y"], "k--", label="desired")
+        axes[0].set_ylabel("excavator position [rad]")
+    for motor, res in results.items():
+        label = f"{motor} PID"
+        tracked = (res["motor_speed.w"] * 30 / math.pi if control == "velocity"
+                   else res["swing_angle.angle"])
+        axes[0].plot(res.t, tracked, label=label)
+        axes[1].plot(res.t, res["pump.swash_fraction"] * 17.0, label=label)
+        axes[2].plot(res.t, res["hose.p"] / 1e6, label=label)
+        axes[3].plot(res.t, np.degrees(res["motor.swash_angle"]), label=label)
+        axes[4].plot(res.t, res["cumulative_efficiency"], label=label)
+    for ax, ylabel in zip(axes[1:], ("pump swash [deg]", "pressure [MPa]",
+                                     "motor swash [deg]", "E_out/E_in")):
+        ax.set_ylabel(ylabel)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"{control} control (thesis {THESIS_FIGURES[control]})")
+    fig.tight_layout()
+    fig.savefig(out_dir / f"{control}_fixed_vs_variable.png", dpi=110)
+    plt.close(fig)
+
+
 #: The two zero-swash drag settings the study reports (see `Regularization.drag_cutoff`).
 DRAG_SETTINGS = {"default": DEFAULT_REGULARIZATION, "raw_zero_swash": RAW_ZERO_SWASH}
 
@@ -157,16 +199,22 @@ DRAG_SETTINGS = {"default": DEFAULT_REGULARIZATION, "raw_zero_swash": RAW_ZERO_S
 def run_all(out_dir: Path, drag_settings: tuple[str, ...] = tuple(DRAG_SETTINGS)
             ) -> dict[str, Any]:
     """The four cases under each zero-swash drag setting, Table 11 and Table 10 beside the
-    thesis. Plots and trajectories are written for the default setting."""
+    thesis. Plots (per case, and fixed against variable per control mode as in the thesis's
+    Figs 32-33 and 36-43) and trajectories are written for the default setting."""
     report: dict[str, Any] = {"settings": {}}
     for setting in drag_settings:
         params = SwingParameters(regularization=DRAG_SETTINGS[setting])
         cases: dict[str, Any] = {}
         for control in ("velocity", "position"):
+            results = {}
             for motor in ("fixed", "variable"):
                 folder = (out_dir / f"{control}_{motor}" if setting == "default" else None)
-                summary, _ = run_case(SwingCase(control, motor, params=params), folder)
+                summary, results[motor] = run_case(SwingCase(control, motor, params=params),
+                                                   folder)
                 cases[f"{control}_{motor}"] = summary
+            if setting == "default":
+                out_dir.mkdir(parents=True, exist_ok=True)
+                plot_comparison(control, results, out_dir)
         report["settings"][setting] = {
             "cases": cases,
             "velocity_input_energy_saving_J":

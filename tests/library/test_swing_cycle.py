@@ -136,7 +136,7 @@ def test_zero_swash_drag_is_an_explicit_parameter():
 
 
 def test_tables_10_and_11_beside_the_thesis_under_both_drag_settings(tmp_path):
-    report = run_all(tmp_path, )
+    report = run_all(tmp_path)
     assert set(report["settings"]) == {"default", "raw_zero_swash"}
     text = format_table(report)
     for setting in report["settings"].values():
@@ -155,3 +155,5 @@ def test_tables_10_and_11_beside_the_thesis_under_both_drag_settings(tmp_path):
     assert f"{THESIS_TABLE10_SAVING / 1e3:.1f}" in text
     assert "rpm" in text and "rad" in text and "MPa" in text
     assert (tmp_path / "velocity_variable" / "summary.json").exists()
+    for control in ("velocity", "position"):
+        assert (tmp_path / f"{control}_fixed_vs_variable.png").exists()
