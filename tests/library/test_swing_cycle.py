@@ -157,3 +157,17 @@ def test_tables_10_and_11_beside_the_thesis_under_both_drag_settings(tmp_path):
     assert (tmp_path / "velocity_variable" / "summary.json").exists()
     for control in ("velocity", "position"):
         assert (tmp_path / f"{control}_fixed_vs_variable.png").exists()
+
+
+@pytest.mark.parametrize("regularization", [DEFAULT_REGULARIZATION, RAW_ZERO_SWASH])
+def test_pump_at_zero_swash_drags_what_the_regularization_states(regularization):
+    params = SwingParameters(regularization=regularization)
+    model = swing_plant("fixed", params).compile()
+    res = simulate(model, 1.0, dt=0.1, initial=initial_conditions(params),
+                   inputs={"pump.swash_fraction": 0.0, "load.torque_input": 25.0})
+    expected = [regularization.zero_swash_drag(THESIS_PUMP_LAW, p, params.pump_speed,
+                                               params.viscosity, params.pump_displacement)
+                for p in res["pump.dp"]]
+    np.testing.assert_allclose(res["pump.torque"], expected, rtol=1e-9, atol=1e-12)
+    if regularization.drag_cutoff == 0:
+        assert np.min(res["pump.torque"]) > 37.0  # Cc mu w D / (1 - 0.5) at 2000 rpm
