@@ -9,9 +9,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 from collections.abc import Sequence
 
 from .errors import HydrocompError
+from .monitors import PhysicalRangeWarning
 from .validation import output_folder_problem
 
 # command name -> (module, help); the module provides add_arguments(parser) and run(args).
@@ -66,11 +68,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     problem = output_folder_problem(out) if out is not None else None
     if problem:
         parser.error(f"{args.command} --out {out}: {problem}")
-    try:
-        return int(args._run(args) or 0)
-    except (HydrocompError, OSError) as error:
-        print(f"hydrocomp {args.command}: error: {error}", file=sys.stderr)
-        return 2
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")
+        try:
+            code = int(args._run(args) or 0)
+        except (HydrocompError, OSError) as error:
+            print(f"hydrocomp {args.command}: error: {error}", file=sys.stderr)
+            code = 2
+    _print_warnings(caught)
+    return code
+
+
+def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
+    """Physical-range warnings of the simulations as one line each, after the output; any
+    other warning as Python shows it."""
+    seen = set()
+    for item in caught:
+        if issubclass(item.category, PhysicalRangeWarning):
+            text = str(item.message)
+            if text not in seen:
+                seen.add(text)
+                print(f"warning: {text}", file=sys.stderr)
+        else:
+            warnings.showwarning(item.message, item.category, item.filename, item.lineno)
 
 
 if __name__ == "__main__":

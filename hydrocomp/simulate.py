@@ -21,6 +21,7 @@ import numpy as np
 from .component import Component, TimeTable
 from .errors import InitializationError, SimulationError
 from .model import Model
+from .monitors import check_plausibility
 from .validation import check_simulate_arguments
 
 InputSpec = Union[float, Callable[[float], float], TimeTable]
@@ -50,6 +51,8 @@ class SimulationResult:
         self.parameters = dict(parameters)
         self.stats = dict(stats or {})
         self.units = dict(units or {})
+        #: `PlausibilityWarning`s: values outside their physical range (see monitors.py).
+        self.warnings: list[Any] = []
 
     @property
     def values(self) -> np.ndarray:
@@ -410,6 +413,7 @@ def simulate(system: Model | Component, t_end: float | None = None, *,
         result = _result(model, grid, np.zeros((0, grid.size)), Z, signals, p,
                          {"wall_time": _time.perf_counter() - wall, "solver": "rootfinder"},
                          None if include_breakpoints else user_grid)
+        result.warnings = check_plausibility(model, result)
         return result
     try:
         out = sim.integrator(x0=xs0, z0=z0 / sim.z_nominal, p=p, u=U)
@@ -426,6 +430,7 @@ def simulate(system: Model | Component, t_end: float | None = None, *,
     n_done = X.shape[1]
     result = _result(model, grid[:n_done], X, Z, signals, p, stats,
                      None if include_breakpoints else user_grid)
+    result.warnings = check_plausibility(model, result)
     if failure is not None:
         t_fail, message = failure
         state = {n: float(v) for n, v in zip(model.state_names, X[:, -1])} if n_done else {}

@@ -11,7 +11,7 @@ import casadi as ca
 
 from ..component import Component, Parameter, der
 from ..errors import ParameterError
-from ..ports import HydraulicPort
+from ..ports import ABSOLUTE_ZERO_GAUGE, HydraulicPort
 from .fluids import effective_bulk_modulus, hose_wall_bulk_modulus
 from .utils import PartialFlowElement, smooth_ramp
 
@@ -70,8 +70,9 @@ class PartialCompressibleVolume(Component):
 
     def storage(self, inflow: ca.SX) -> ca.SX:
         """Declare the pressure state, its storage equation, and return it."""
-        p = self.variable("p", start=self.p_start, unit="Pa", description="pressure",
-                          nominal=1.0e7)
+        p = self.variable("p", start=self.p_start, unit="Pa", nominal=1.0e7,
+                          description="pressure (gauge; below -1 atm the oil cavitates)",
+                          min=-ABSOLUTE_ZERO_GAUGE)
         self.equation(der(p) == self.bulk_modulus(p) / self.volume() * inflow,
                       label="der(p) = beta(p)/V * q_in")
         return p
@@ -190,10 +191,17 @@ class ReliefValve(PartialFlowElement):
 
     # Equation
         q = rated_flow / pressure_override * smooth_ramp(dp - cracking_pressure, width)
+              * dp / sqrt(dp^2 + (width / 10)^2)
         smooth_ramp(y, w) = w log(1 + exp(y / w))    (about max(y, 0); exp tails)
+        loss_power = q dp  (>= 0)
 
     The valve is a check valve in reverse: for dp < cracking it passes only the exponentially
-    small tail of the ramp (at 1 MPa below cracking, ``rated_flow * 0.1 * e^-10``).
+    small tail of the ramp (at 1 MPa below cracking, ``rated_flow * 0.1 * e^-10``). The last
+    factor (the sign of dp, rounded over a tenth of the width) makes that tail flow with the
+    pressure drop, never against it, so the valve never delivers power: without it a make-up
+    valve whose line sits just above the tank pressure passed its tail from the tank into
+    the line, a negative loss. Above cracking the factor is 1 within 0.5 (width /
+    10 / cracking)^2.
     """
 
     cracking_pressure = Parameter(35.0e6, "Pa", "cracking pressure", min=0.0)
@@ -207,7 +215,12 @@ class ReliefValve(PartialFlowElement):
     def build(self) -> None:
         super().build()
         opening = smooth_ramp(self.dp - self.cracking_pressure, self.transition_width)
-        self.equation(self.q == self.rated_flow / self.pressure_override * opening)
+        with_the_drop = self.dp / ca.sqrt(self.dp**2 + (0.1 * self.transition_width)**2)
+        self.equation(self.q == self.rated_flow / self.pressure_override * opening
+                      * with_the_drop)
+        loss = self.variable("loss_power", unit="W", min=0.0, nominal=1.0e3,
+                             description="power dissipated in the valve, q dp")
+        self.equation(loss == self.q * self.dp)
 
 
 class CheckValve(ReliefValve):

@@ -139,3 +139,4 @@ def test_make_up_valve_keeps_the_line_above_vacuum(results, control, motor):
     # Without the make-up valve the motor overrunning the pump pulled the line to -29 MPa;
     # with it the line stays above vacuum (-0.1 MPa gauge).
     assert res["hose.p"].min() > -0.1e6
+    assert res.warnings == []  # no value outside its physical range (hydrocomp.monitors)

@@ -1,0 +1,120 @@
+"""Physical plausibility monitors: simulated values outside their declared physical range.
+
+Components declare the range of what cannot physically leave it (a gauge pressure above
+-1 atm, a loss power >= 0, an efficiency in [0, 1], a swash fraction in [0, 1]) as the
+`min`/`max` of a variable or port. After a simulation every such trajectory is checked on
+the output grid; each violation becomes a `PlausibilityWarning` on the result (time,
+variable, component, value) and a Python warning, so that a number that cannot be true is
+never returned silently. The check costs one evaluation of the observables on the grid.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["PhysicalRangeWarning", "PlausibilityWarning", "check_plausibility"]
+
+#: A value counts as outside its range when beyond it by more than this fraction of the
+#: trajectory's scale (max |value|, at least its nominal value): round-off is not a finding.
+RELATIVE_TOLERANCE = 1e-6
+
+
+class PhysicalRangeWarning(UserWarning):
+    """A simulated value left its physical range (see `PlausibilityWarning`)."""
+
+
+@dataclass(frozen=True)
+class PlausibilityWarning:
+    """One variable outside its physical range during a simulation.
+
+    Attributes:
+        variable: its name in the model (``"hose.p"``).
+        component: the component it belongs to (``"hose"``).
+        time: the first output time at which it is outside [s].
+        value: its most extreme value outside the range [unit].
+        limit: the bound it crossed [unit].
+        bound: "min" or "max".
+        unit, description: from its declaration.
+        duration: output-grid time spent outside the range [s].
+        aliases: other names of the same trajectory (connected port variables).
+    """
+
+    variable: str
+    component: str
+    time: float
+    value: float
+    limit: float
+    bound: str
+    unit: str
+    description: str
+    duration: float
+    aliases: tuple[str, ...] = ()
+
+    def __str__(self) -> str:
+        side = "below its physical minimum" if self.bound == "min" else \
+            "above its physical maximum"
+        unit = f" {self.unit}" if self.unit and self.unit != "1" else ""
+        text = (f"{self.variable} reaches {self.value:.4g}{unit} (first at t = {self.time:g} s,"
+                f" outside for {self.duration:.3g} s): {side} {self.limit:g}{unit}")
+        if self.description:
+            text += f" ({self.description})"
+        if self.aliases:
+            text += f"; same as {', '.join(self.aliases[:3])}" + (
+                " ..." if len(self.aliases) > 3 else "")
+        return text
+
+
+def _violation(name: str, values: np.ndarray, t: np.ndarray, info: Any
+               ) -> PlausibilityWarning | None:
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return None
+    scale = max(float(np.max(np.abs(finite))), abs(float(info.nominal or 1.0)))
+    tol = RELATIVE_TOLERANCE * scale
+    for bound, limit, outside, extreme in (
+            ("min", info.min, values < info.min - tol, np.min),
+            ("max", info.max, values > info.max + tol, np.max)):
+        if math.isfinite(limit) and np.any(outside):
+            first = int(np.argmax(outside))
+            steps = np.diff(t)
+            duration = float(np.sum(steps[outside[:-1] | outside[1:]])) if t.size > 1 else 0.0
+            return PlausibilityWarning(name, "", float(t[first]),
+                                       float(extreme(values[outside])), float(limit), bound,
+                                       info.unit, info.description, duration)
+    return None
+
+
+def check_plausibility(model: Any, result: Any, *, emit: bool = True
+                       ) -> list[PlausibilityWarning]:
+    """Every trajectory of `result` with a declared physical range, checked on the output
+    grid; violations of the same trajectory under several names are reported once. With
+    `emit`, each is also issued as a `PhysicalRangeWarning`."""
+    found: dict[tuple, tuple[PlausibilityWarning, list[str]]] = {}
+    for name in model.observable_names:
+        info = model.info(name)
+        if info.kind == "parameter" or (math.isinf(info.min) and math.isinf(info.max)):
+            continue
+        values = np.asarray(result[name], dtype=float)
+        warning = _violation(name, values, result.t, info)
+        if warning is not None:
+            key = (warning.bound, warning.limit, values.tobytes())
+            found.setdefault(key, (warning, []))[1].append(name)
+    reports = []
+    for warning, names in found.values():
+        # Named by the shortest of its aliases: "hose.p" rather than "motor.port_a.p".
+        names.sort(key=lambda n: (n.count("."), len(n), n))
+        primary = names[0]
+        reports.append(PlausibilityWarning(**{
+            **warning.__dict__, "variable": primary,
+            "description": model.info(primary).description or warning.description,
+            "component": primary.rsplit(".", 1)[0] if "." in primary else "",
+            "aliases": tuple(names[1:])}))
+    if emit:
+        for report in reports:
+            warnings.warn(str(report), PhysicalRangeWarning, stacklevel=3)
+    return reports
