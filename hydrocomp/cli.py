@@ -23,6 +23,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "swing": ("hydrocomp.library.swing_study", "simulate one swing work-cycle case"),
     "displacement-table": ("hydrocomp.library.displacement_study", "optimal motor displacement on "
                            "the thesis's Table 3 grid"),
+    "describe": ("hydrocomp.components.catalog", "what a component declares: ports, "
+                 "parameters (default, unit, range), inputs, outputs, variables; --list"),
     "export-fmu": ("hydrocomp.fmu.cli", "export a model as an FMU"),
     "cross-check": ("hydrocomp.fmu.crosscheck", "compare a model with its FMU, signal by "
                     "signal; non-zero exit when a tolerance is exceeded"),

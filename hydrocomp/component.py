@@ -252,6 +252,70 @@ def _split_equation(expr: Any) -> ca.SX:
     return ca.vertcat(*out) if out else ca.SX(0, 1)
 
 
+class _class_or_instance:  # noqa: N801 - used as a decorator, like classmethod
+    """A method that receives the class when called on the class, the instance otherwise."""
+
+    def __init__(self, function: Callable[..., Any]) -> None:
+        self.function = function
+        self.__doc__ = function.__doc__
+
+    def __get__(self, instance: Any, owner: type) -> Callable[..., Any]:
+        target = owner if instance is None else instance
+        return lambda *args, **kwargs: self.function(target, *args, **kwargs)
+
+
+def _range_of(low: float, high: float, low_in: bool = True, high_in: bool = True) -> str:
+    if math.isinf(low) and math.isinf(high):
+        return ""
+    return f"{'[' if low_in else '('}{low:g}, {high:g}{']' if high_in else ')'}"
+
+
+def _text_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    widths = [max(len(str(r[k])) for r in [headers, *rows]) for k in range(len(headers))]
+    line = "  ".join(f"{{:<{w}}}" for w in widths)
+    return [line.format(*headers).rstrip(), line.format(*("-" * w for w in widths))] + [
+        line.format(*map(str, r)).rstrip() for r in rows]
+
+
+def describe_table(cls: type[Component]) -> str:
+    """The table of `Component.describe()` for the class `cls` (built once with its
+    defaults to list what `build` creates)."""
+    summary = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
+    lines = [f"{cls.__name__}: {summary}".rstrip(": ")]
+    params = cls.declared_parameters()
+    if params:
+        lines += ["", "parameters"] + _text_table(
+            ["name", "default", "unit", "range", "description"],
+            [[n, f"{d.default:g}", d.unit, _range_of(d.min, d.max, d.min_inclusive,
+                                                     d.max_inclusive), d.description]
+             for n, d in params.items()])
+    try:
+        instance = cls(cls.__name__.lower())
+    except Exception as exc:  # noqa: BLE001 - some parts need constructor arguments
+        lines += ["", f"(ports and variables are created at construction, which needs "
+                      f"arguments: {exc})"]
+        return "\n".join(lines)
+    ports = [(n, p) for n, p in instance._ports.items() if not isinstance(p, SignalPort)]
+    if ports:
+        lines += ["", "ports"] + _text_table(
+            ["name", "domain", "variables", "description"],
+            [[n, p.domain, ", ".join(f"{v.name.split('.')[-1]} [{v.unit}]"
+                                     for v in p.variables.values()), p.description]
+             for n, p in ports])
+    for kind, cls_port in (("inputs", RealInput), ("outputs", RealOutput)):
+        signals = [(n, p) for n, p in instance._ports.items() if isinstance(p, cls_port)]
+        if signals:
+            lines += ["", kind] + _text_table(
+                ["name", "unit", "range", "description"],
+                [[n, p.unit, _range_of(p.min, p.max), p.description] for n, p in signals])
+    if instance._variables:
+        lines += ["", "variables"] + _text_table(
+            ["name", "unit", "start", "range", "description"],
+            [[n, v.unit, f"{v.start:g}", _range_of(v.min, v.max), v.description]
+             for n, v in instance._variables.items()])
+    return "\n".join(lines)
+
+
 class Component:
     """Base class of every model part.
 
@@ -505,9 +569,16 @@ class Component:
         parent = self.parent.path
         return f"{parent}.{self.name}" if parent else str(self.name)
 
-    def describe(self) -> str:
-        where = self.path or self.name or "<unnamed>"
-        return f"{type(self).__name__} {where!r}"
+    @_class_or_instance
+    def describe(self_or_cls: Any) -> str:  # noqa: N805 - the class or the instance
+        """On a class, ``VariableDisplacementPump.describe()``: a table of its ports (domain,
+        unit), parameters (default, unit, range, description), inputs, outputs and
+        variables. On an instance: its one-line label for messages,
+        ``"VariableDisplacementPump 'pump'"``."""
+        if isinstance(self_or_cls, type):
+            return describe_table(self_or_cls)
+        where = self_or_cls.path or self_or_cls.name or "<unnamed>"
+        return f"{type(self_or_cls).__name__} {where!r}"
 
     def parameter_value(self, name: str) -> float:
         return self._parameters[name].value

@@ -22,6 +22,7 @@ from .component import Component, TimeTable
 from .errors import InitializationError, SimulationError
 from .model import Model
 from .monitors import check_plausibility
+from .units import convert
 from .validation import check_simulate_arguments
 
 InputSpec = Union[float, Callable[[float], float], TimeTable]
@@ -83,22 +84,38 @@ class SimulationResult:
     def final(self, name: str) -> float:
         return float(self[name][-1])
 
-    def to_csv(self, path: str | Path, names: Sequence[str] | None = None) -> Path:
-        """Write ``time`` and the chosen trajectories (default: all) as CSV."""
+    def in_units(self, name: str, units: Mapping[str, str] | None = None
+                 ) -> tuple[np.ndarray, str]:
+        """The trajectory `name` and its unit, converted to ``units[name]`` if given
+        (``{"shaft.w": "rpm", "hose.p": "MPa"}``)."""
+        unit = self.units.get(name, "s" if name == "time" else "")
+        display = (units or {}).get(name)
+        if display is None or display == unit:
+            return self[name], unit
+        return convert(self[name], unit, display, f"units[{name!r}]"), display
+
+    def to_csv(self, path: str | Path, names: Sequence[str] | None = None, *,
+               units: Mapping[str, str] | None = None) -> Path:
+        """Write ``time`` and the chosen trajectories (default: all) as CSV; each header is
+        ``name [unit]``, in SI or in the display unit given in `units`."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         names = list(names) if names is not None else self.names
+        columns = [self.in_units(n, units) for n in ["time"] + names]
         with path.open("w", newline="") as fh:
             writer = csv.writer(fh)
-            writer.writerow(["time"] + names)
-            columns = np.vstack([self.t] + [self[n] for n in names]).T
+            writer.writerow([f"{n} [{u}]" if u else n
+                             for n, (_, u) in zip(["time"] + names, columns)])
+            columns = np.vstack([values for values, _ in columns]).T
             writer.writerows(columns.tolist())
         return path
 
     def plot(self, names: Sequence[str], path: str | Path | None = None, *,
-             scale: Mapping[str, float] | None = None, title: str = ""):
-        """Quick plot of some trajectories against time, one axis each. Returns the figure;
-        saves it when `path` is given."""
+             scale: Mapping[str, float] | None = None, title: str = "",
+             units: Mapping[str, str] | None = None):
+        """Quick plot of some trajectories against time, one axis each, in SI or in the
+        display units given in `units` (``{"shaft.w": "rpm"}``). Returns the figure; saves
+        it when `path` is given."""
         import matplotlib
 
         matplotlib.use("Agg")
@@ -108,8 +125,8 @@ class SimulationResult:
                                  squeeze=False)
         for ax, name in zip(axes[:, 0], names):
             factor = (scale or {}).get(name, 1.0)
-            ax.plot(self.t, self[name] * factor)
-            unit = self.units.get(name, "")
+            values, unit = self.in_units(name, units)
+            ax.plot(self.t, values * factor)
             ax.set_ylabel(f"{name}\n[{unit}]" if unit and factor == 1.0 else name)
             ax.grid(True, alpha=0.3)
         axes[-1, 0].set_xlabel("time [s]")

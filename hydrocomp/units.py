@@ -147,3 +147,15 @@ def base_unit_exponents(unit: str) -> tuple[dict[str, int], float]:
         exponents["rad"] = int(radians)
     factor = float(quantity.magnitude)
     return exponents, (1.0 if math.isclose(factor, 1.0, rel_tol=1e-15) else factor)
+
+
+def convert(values: Any, unit: str, display: str, where: str) -> Any:
+    """`values` in the declared `unit`, expressed in the unit `display` ("rpm", "MPa")."""
+    check_unit(display, where)
+    if not unit:
+        raise UnitError(f"{where}: the unit is unspecified, it cannot be shown in [{display}]")
+    try:
+        return registry.Quantity(values, _parse(unit)).to(_parse(display)).magnitude
+    except pint.errors.DimensionalityError:
+        raise UnitError(f"{where}: [{unit}] cannot be shown in [{display}] "
+                        f"({dimension_text(unit)} is not {dimension_text(display)})") from None

@@ -1,20 +1,164 @@
-"""The README's example runs and gives the flow balance's answer."""
+"""The README's lines run: every python block and every command (fenced or inline) is parsed
+out of README.md and run, so the README cannot drift from the code.
+
+Commands are checked against the CLI's parser in the default run and executed (in a
+temporary folder, DIR and the model placeholder filled in); the long studies run under
+`slow`. Only the install steps (venv, pip) and the test-suite commands themselves are not
+executed here; `.ci/run` runs those.
+"""
 
 from __future__ import annotations
 
 import re
+import shlex
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+from hydrocomp import cli
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+TEXT = README.read_text()
+
+#: Placeholders of the README's commands and what stands in for them here.
+PLACEHOLDERS = {"package.module:factory": "hydrocomp.library.excavator:swing_plant"}
+#: Commands that take more than a few seconds (the full studies): run under `slow`.
+LONG = {"demo", "displacement-table", "robust", "swing", "cross-check", "benchmarks/run.py"}
+#: Options added when a command is run here: the README names `--quick` for the benchmarks.
+QUICK = {"python benchmarks/run.py": " --quick"}
+
+
+def fenced_blocks() -> list[tuple[str, str]]:
+    """(tag, body) of every fenced block, in order."""
+    blocks, tag, body = [], None, []
+    for line in TEXT.splitlines():
+        if line.startswith("```"):
+            if tag is None:
+                tag, body = line[3:].strip(), []
+            else:
+                blocks.append((tag, "\n".join(body) + "\n"))
+                tag = None
+        elif tag is not None:
+            body.append(line)
+    return blocks
+
+
+def python_blocks() -> list[str]:
+    return [body for tag, body in fenced_blocks() if tag == "python"]
+
+
+def commands() -> list[str]:
+    """Every command of the README: lines of bash and untagged fences (continuations
+    joined, `&&` chains split) and inline code spans that start with hydrocomp or python."""
+    found = []
+    for tag, block in fenced_blocks():
+        if tag not in ("bash", ""):
+            continue
+        for line in block.replace("\\\n", " ").splitlines():
+            found += [part.strip() for part in line.split("&&") if part.strip()]
+    found += re.findall(r"`((?:hydrocomp|python) [^`]+)`", TEXT)
+    return list(dict.fromkeys(found))
+
+
+def not_run_here(command: str) -> bool:
+    """Install steps and the test suite itself."""
+    return bool(re.match(r"(python3? -m (venv|pytest)|\. \.venv|pip )", command))
+
+
+def argv_of(command: str, folder: Path) -> list[str]:
+    command += QUICK.get(command, "")
+    for placeholder, value in PLACEHOLDERS.items():
+        command = command.replace(placeholder, value)
+    words = shlex.split(command)
+    out = []
+    for word in words:
+        if word == "NAME":  # hydrocomp describe NAME
+            word = "VariableDisplacementPump"
+        elif word == "DIR":
+            word = str(folder / "DIR")
+        elif word.startswith("out/"):
+            word = str(folder / word)
+        elif (ROOT / word).is_file():
+            word = str(ROOT / word)
+        out.append(word)
+    return out
+
+
+def test_the_readme_has_commands_and_each_is_classified():
+    listed = commands()
+    assert any(c.startswith("hydrocomp export-fmu") for c in listed)
+    assert any(c.startswith("python examples/") for c in listed)
+    for command in listed:
+        assert command.startswith(("hydrocomp", "python")) or not_run_here(command), command
+
+
+@pytest.mark.parametrize("command", [c for c in commands() if c.startswith("hydrocomp ")])
+def test_each_hydrocomp_command_is_accepted_by_the_cli(command, tmp_path):
+    argv = argv_of(command, tmp_path)[1:]
+    if len(argv) == 1:  # a mention of a command, "hydrocomp cross-check"
+        assert argv[0] in cli.build_parser()._subparsers._group_actions[0].choices
+        return
+    cli.build_parser().parse_args(argv)  # exits (status 2) on an unknown option
+
+
+def run_command(command: str, folder: Path) -> subprocess.CompletedProcess:
+    argv = argv_of(command, folder)
+    if argv[0] == "hydrocomp":
+        argv = [sys.executable, "-m", "hydrocomp.cli"] + argv[1:]
+    elif argv[0] == "python":
+        argv = [sys.executable] + argv[1:]
+    return subprocess.run(argv, cwd=folder, capture_output=True, text=True, timeout=1800,
+                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin",
+                               "MPLBACKEND": "Agg", "HOME": str(folder)})
+
+
+def _runnable() -> list:
+    params = []
+    for command in commands():
+        if not_run_here(command):
+            continue
+        words = command.split()
+        if command.startswith("hydrocomp ") and len(words) == 2 and words[1] in (
+                "cross-check",):
+            continue  # a mention; the full cross-check command is in a fenced block
+        long = any(w in LONG for w in words[:2]) or words[0] == "python"
+        params.append(pytest.param(command, marks=[pytest.mark.slow] if long else []))
+    return params
+
+
+@pytest.mark.parametrize("command", _runnable())
+def test_each_command_runs(command, tmp_path):
+    if command.startswith("hydrocomp cross-check"):
+        # It checks the FMU the README's export command writes.
+        export = next(c for c in commands() if c.startswith("hydrocomp export-fmu"))
+        done = run_command(export.replace("out/plant.fmu", "out/swing.fmu"), tmp_path)
+        assert done.returncode == 0, done.stderr
+    done = run_command(command, tmp_path)
+    assert done.returncode == 0, f"{command}\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
+    assert "Traceback" not in done.stderr
 
 
 def test_readme_circuit_example(capsys):
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
-    example = next(b for b in blocks if "circuit = System(" in b)
+    example = next(b for b in python_blocks() if "circuit = System(" in b)
     exec(compile(example, "README.md", "exec"), {})
     speed, pressure = (float(v) for v in capsys.readouterr().out.split())
     # Half swash at 2000 rpm into an equal motor: about half the pump speed, less leakage.
     assert speed == pytest.approx(0.5 * 209.44, rel=0.02)
     assert 0.0 < pressure < 35e6
+
+
+@pytest.mark.parametrize("index", range(len(python_blocks())))
+def test_each_python_block_runs(index, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    exec(compile(python_blocks()[index], f"README.md python block {index + 1}", "exec"), {})
+
+
+def test_the_describe_output_in_the_readme_is_the_commands(capsys):
+    block = next(body for tag, body in fenced_blocks()
+                 if tag == "text" and body.startswith("$ hydrocomp describe"))
+    command, _, shown = block.partition("\n")
+    assert cli.main(shlex.split(command[2:])[1:]) == 0
+    assert capsys.readouterr().out == shown
