@@ -135,8 +135,9 @@ def test_schedule_is_indexed_by_the_filtered_motor_torque(results):
 
 @pytest.mark.parametrize("control,motor", CASES)
 def test_make_up_valve_keeps_the_line_above_vacuum(results, control, motor):
-    _, res = results[(control, motor)]
+    summary, res = results[(control, motor)]
     # Without the make-up valve the motor overrunning the pump pulled the line to -29 MPa;
     # with it the line stays above vacuum (-0.1 MPa gauge).
     assert res["hose.p"].min() > -0.1e6
     assert res.warnings == []  # no value outside its physical range (hydrocomp.monitors)
+    assert summary["losses_J"]["makeup_loss"] >= 0  # a valve dissipates (lines.py)
