@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import math
 import time as _time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Union
@@ -432,15 +433,26 @@ def simulate(system: Model | Component, t_end: float | None = None, *,
                          None if include_breakpoints else user_grid)
         result.warnings = check_plausibility(model, result)
         return result
+    fallback = None
     try:
         out = sim.integrator(x0=xs0, z0=z0 / sim.z_nominal, p=p, u=U)
         X = np.array(out["xf"]).reshape(model.nx, grid.size) * sim.nominal[:, None]
         Z = np.array(out["zf"]).reshape(model.nz, grid.size) * sim.z_nominal[:, None]
         failure = None
-    except RuntimeError:
-        X, Z, failure = _march(sim, xs0, z0, p, U)
-    stats = dict(sim.integrator.stats()) if failure is None else {}
-    stats["restarted_each_interval"] = X.shape[1] == grid.size and "nsteps" not in stats
+        stats = dict(sim.integrator.stats())
+    except RuntimeError as exc:
+        fallback = _last_line(exc)
+        X, Z, failure, stats = _march(sim, xs0, z0, p, U)
+        if failure is None:
+            warnings.warn(
+                f"model {model.name!r}: the single {sim.solver.upper()} call over the whole "
+                f"grid failed ({fallback}); the result comes from restarting the integrator "
+                f"at each of the {grid.size - 1} output intervals (res.stats['fallback'])",
+                IntegrationFallbackWarning, stacklevel=2)
+    # The statistics describe the run that produced the result.
+    stats["fallback"] = fallback is not None
+    stats["fallback_reason"] = fallback
+    stats["restarted_each_interval"] = fallback is not None
     stats.update({"wall_time": _time.perf_counter() - wall, "build_time": build_time,
                   "solver": sim.solver, "n_intervals": grid.size - 1})
 
@@ -451,21 +463,76 @@ def simulate(system: Model | Component, t_end: float | None = None, *,
     if failure is not None:
         t_fail, message = failure
         state = {n: float(v) for n, v in zip(model.state_names, X[:, -1])} if n_done else {}
+        diagnosis = _diagnose(model, float(grid[n_done - 1]), X[:, -1], Z[:, -1], U[:, n_done],
+                              p, sim) if n_done else ""
         raise SimulationError(
             f"model {model.name!r}: integration failed between t = {grid[n_done - 1]:g} s "
             f"and t = {t_fail:g} s; state reached at t = {grid[n_done - 1]:g} s: "
             + ", ".join(f"{k} = {v:.6g}" for k, v in state.items())
-            + f". Solver message: {message}",
+            + f". Solver message: {message}. {diagnosis}",
             time=float(grid[n_done - 1]), state=state, result=result)
     return result
 
 
+class IntegrationFallbackWarning(UserWarning):
+    """The single integrator call over the whole grid failed and the result was computed by
+    restarting the integrator at every output point (``res.stats["fallback"]`` is True)."""
+
+
+#: What usually makes a hydraulic model's integration fail.
+USUAL_CAUSES = ("a valve or orifice too stiff for the time scale (a small transition width "
+                "or a large rated flow into a small volume), cavitation (a pressure driven "
+                "far below the tank pressure where a volume empties), or a node without a "
+                "volume or hose (a pressure fixed only by flow elements)")
+
+
+def _last_line(exc: Exception) -> str:
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    return lines[-1] if lines else type(exc).__name__
+
+
+def _diagnose(model: Model, t: float, x: np.ndarray, z: np.ndarray, controls: np.ndarray,
+              p: np.ndarray, sim: _Simulator) -> str:
+    """Name the variable that is non-finite or changes fastest (relative to its nominal
+    value) at the last state reached, its component, and the usual causes."""
+    n_sig = sim.n_sig
+    signals = controls[:n_sig] + controls[n_sig:2 * n_sig] * (t - controls[2 * n_sig])
+    try:
+        rates = np.array(model.dae_function(t, x, z, signals[:model.nu], signals[model.nu:],
+                                            p)[0], dtype=float).ravel()
+    except RuntimeError:
+        rates = np.full(model.nx, np.nan)
+    values = np.concatenate([x, z])
+    names = model.state_names + model.algebraic_names
+    bad = [n for n, v in zip(names, values) if not np.isfinite(v)]
+    bad += [f"der({n})" for n, v in zip(model.state_names, rates) if not np.isfinite(v)]
+    if bad:
+        culprit, what = bad[0], "is not finite"
+    else:
+        speed = np.abs(rates) / np.maximum(sim.nominal, 1e-300)
+        k = int(np.argmax(speed))
+        culprit = model.state_names[k]
+        what = (f"changes fastest: der({culprit}) = {rates[k]:.3g} "
+                f"{model.info(culprit).unit}/s, {speed[k]:.3g} nominal values per second")
+    base = culprit.removeprefix("der(").removesuffix(")")
+    component = base.rsplit(".", 1)[0] if "." in base else model.name
+    return (f"Variable {culprit} {what} (component {component!r}, its equations). Usual "
+            f"causes: {USUAL_CAUSES}.")
+
+
 def _march(sim: _Simulator, xs0: np.ndarray, z0: np.ndarray, p: np.ndarray,
-           U: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[float, str] | None]:
+           U: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[float, str] | None,
+                                   dict[str, Any]]:
     """Integrate interval by interval, restarting the solver at each grid point, up to a
     failure; return what was computed and the failure (None when every interval passed)."""
     model, grid = sim.model, sim.grid
     step = sim.step_integrator()
+    stats: dict[str, Any] = {}
+
+    def count() -> None:
+        for key, value in step.stats().items():
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                stats[key] = stats.get(key, 0) + value
     xs, zs = np.asarray(xs0, dtype=float), np.asarray(z0, dtype=float) / sim.z_nominal
     X = [xs * sim.nominal]
     Z = [zs * sim.z_nominal]
@@ -474,18 +541,18 @@ def _march(sim: _Simulator, xs0: np.ndarray, z0: np.ndarray, p: np.ndarray,
             out = step(x0=xs, z0=zs, p=np.concatenate([p, [grid[k - 1], grid[k] - grid[k - 1]]]),
                        u=U[:, k])
         except RuntimeError as exc:
-            lines = [ln for ln in str(exc).splitlines() if ln.strip()]
             return _columns(X, model.nx), _columns(Z, model.nz), (
-                float(grid[k]), lines[-1] if lines else "unknown")
+                float(grid[k]), _last_line(exc)), stats
+        count()
         xs = np.array(out["xf"]).ravel()
         zs = np.array(out["zf"]).ravel()
         if not np.all(np.isfinite(xs)):
             return _columns(X, model.nx), _columns(Z, model.nz), (
-                float(grid[k]), "the state became non-finite")
+                float(grid[k]), "the state became non-finite"), stats
         X.append(xs * sim.nominal)
         Z.append(zs * sim.z_nominal)
     # Every interval succeeded: restarting at each grid point was what the solver needed.
-    return _columns(X, model.nx), _columns(Z, model.nz), None
+    return _columns(X, model.nx), _columns(Z, model.nz), None, stats
 
 
 def _columns(vectors: list[np.ndarray], rows: int) -> np.ndarray:
