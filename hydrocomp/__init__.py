@@ -3,8 +3,8 @@ transmissions, on CasADi.
 
 The kernel (this package's top level) knows no physics: components declare parameters,
 ports, variables and equations; `System` composes them; `compile` flattens and analyses the
-equations into a `Model`; `simulate` and `linearize` use it. Physical components live in
-`hydrocomp.components`, FMU export and import in `hydrocomp.fmu`.
+equations into a `Model`; `simulate`, `steady_state` and `linearize` use it. Physical
+components live in `hydrocomp.components`, FMU export and import in `hydrocomp.fmu`.
 """
 
 from .component import Component, Parameter, System, TimeTable, der, time
@@ -20,13 +20,15 @@ from .flatten import flatten
 from .linearize import LinearModel, linearize
 from .model import Model, compile
 from .ports import Flange, HydraulicPort, Port, RealInput, RealOutput
-from .simulate import SimulationResult, simulate
+from .simulate import IntegrationFallbackWarning, SimulationResult, simulate
+from .steady_state import SteadyState, SteadyStateError, steady_state
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Component", "ConnectError", "Flange", "HydraulicPort", "HydrocompError",
-    "InitializationError", "LinearModel", "Model", "Parameter", "ParameterError", "Port",
-    "RealInput", "RealOutput", "SimulationError", "SimulationResult", "StructuralError",
-    "System", "TimeTable", "compile", "der", "flatten", "linearize", "simulate", "time",
+    "InitializationError", "IntegrationFallbackWarning", "LinearModel", "Model", "Parameter",
+    "ParameterError", "Port", "RealInput", "RealOutput", "SimulationError",
+    "SimulationResult", "SteadyState", "SteadyStateError", "StructuralError", "System",
+    "TimeTable", "compile", "der", "flatten", "linearize", "simulate", "steady_state", "time",
 ]

@@ -11,6 +11,7 @@ import numpy as np
 from .component import Component
 from .model import Model
 from .simulate import consistent_algebraics
+from .steady_state import SteadyState
 from .validation import check_linearize_arguments
 
 
@@ -59,13 +60,19 @@ def linearize(system: Model | Component, operating_point: Mapping[str, float] | 
 
     Args:
         operating_point: values of states and inputs by name (others keep their start
-            values); algebraic variables are solved consistently.
+            values), or a `SteadyState` (whose parameters apply unless `parameters` is
+            given); algebraic variables are solved consistently.
         inputs: the inputs whose columns form B and D (default: all model inputs).
         outputs: any observable variables (default: the model outputs).
         parameters: parameter overrides.
         t: time of the operating point [s] (for time-dependent models).
     """
     model = system if isinstance(system, Model) else system.compile()
+    z_guess = model.z0.copy()
+    if isinstance(operating_point, SteadyState):
+        parameters = operating_point.parameters if parameters is None else parameters
+        z_guess = operating_point.z if operating_point.algebraic else z_guess
+        operating_point = operating_point.operating_point
     op = check_linearize_arguments(model, operating_point, parameters, t)
     x = model.x0.copy()
     u = model.u0.copy()
@@ -84,7 +91,7 @@ def linearize(system: Model | Component, operating_point: Mapping[str, float] | 
             raise KeyError(f"{name!r} is not an input of {model.name!r}: {model.input_names}")
     p = model.parameter_vector(parameters)
     table0 = np.array([tb(t) for tb in model.tables])
-    z = consistent_algebraics(model, x, u, table0, p, t, model.z0.copy())
+    z = consistent_algebraics(model, x, u, table0, p, t, z_guess)
 
     u_sel = ca.vertcat(*[model.u[model.input_names.index(n)] for n in inputs]) if inputs \
         else ca.SX(0, 1)

@@ -4,10 +4,10 @@ over an operating range of motor speed, load torque at the motor shaft, oil temp
 (through the viscosity, which moves the pump's and the motor's efficiencies) and motor
 displacement.
 
-Each steady state is found by Newton's method on the model's own right-hand side: with the
-motor speed, the load torque and the motor displacement given, the hose pressure and the pump
-swash fraction are the unknowns of ``dp/dt = 0`` (flow balance of the hose) and
-``dw/dt = 0`` (torque balance of the shaft).
+Each steady state is the kernel's `hydrocomp.steady_state`: with the motor speed, the load
+torque and the motor displacement given, the hose pressure and the pump swash fraction are
+the unknowns of ``dp/dt = 0`` (flow balance of the hose) and ``dw/dt = 0`` (torque balance
+of the shaft).
 
 Units of the linear plants: the input is the pump swash angle [deg] (so that the control
 weight w_u = 1/12 reads "12 degrees at most"), the output the motor speed [rad/s] (velocity
@@ -20,7 +20,6 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-import casadi as ca
 import numpy as np
 
 from ..components.fluids import MINERAL_OIL_10W, Oil, celsius
@@ -28,6 +27,8 @@ from ..design.robust import require_control
 from ..design.robust.uncertainty import DEFAULT_FREQUENCIES, PlantSet, frequency_response
 from ..linearize import linearize
 from ..model import Model
+from ..steady_state import SteadyStateError
+from ..steady_state import steady_state as solve_steady_state
 from .excavator import SwingParameters, swing_plant
 
 if TYPE_CHECKING:
@@ -144,46 +145,36 @@ def _operating_values(model: Model, point: OperatingPoint, motor: str) -> dict[s
 
 def steady_state(model: Model, point: OperatingPoint, motor: str = "variable",
                  params: SwingParameters | None = None) -> SteadyState:
-    """Solve ``d(hose.p)/dt = 0`` and ``d(inertia.w)/dt = 0`` of the swing plant for the
-    hose pressure and the pump swash fraction at `point` (Newton's method, CasADi
-    rootfinder; the algebraic variables, if any, are unknowns of the same system).
+    """The hose pressure and the pump swash fraction that hold `point`: the kernel's
+    `hydrocomp.steady_state` with the pump swash fraction freed to meet the motor speed and
+    the swing angle held (it integrates the speed), so that ``d(hose.p)/dt = 0`` (flow
+    balance of the hose) and ``d(inertia.w)/dt = 0`` (torque balance of the shaft).
 
     The start guess is the lossless balance: ``x_p = x_m D_m w / (D_p w_p)``,
     ``p = T / (x_m D_m)``.
 
     Raises:
         ValueError: if Newton's method does not converge or the pump fraction is outside
-            (0, 1] (the operating point is not reachable).
+            [0, 1] (the operating point is not reachable).
     """
     p = params or SwingParameters()
-    pv = model.parameter_vector(point_parameters(point, motor, p))
-    ix_p = model.state_names.index("hose.p")
-    ix_w = model.state_names.index("inertia.w")
-    iu_pump = model.input_names.index("pump.swash_fraction")
     known = _operating_values(model, point, motor)
-
-    unknown = ca.SX.sym("unknown", 2 + model.nz)  # pressure [MPa], pump fraction, z
-    x = ca.vertcat(*[unknown[0] * 1e6 if k == ix_p else known.get(name, model.x0[k])
-                     for k, name in enumerate(model.state_names)])
-    u = ca.vertcat(*[unknown[1] if k == iu_pump else known.get(name, model.u0[k])
-                     for k, name in enumerate(model.input_names)])
-    z = unknown[2:]
-    table0 = ca.DM.zeros(len(model.tables))
-    ode, alg = model.dae_function(0.0, x, z, u, table0, pv)
-    residual = ca.vertcat(ode[ix_p] / 1e9, ode[ix_w], alg)  # MPa/ms, rad/s^2
-    finder = ca.rootfinder("steady_state", "newton", ca.Function("r", [unknown], [residual]),
-                           {"abstol": 1e-12, "max_iter": 50, "error_on_fail": False})
+    inputs = {k: v for k, v in known.items() if k in model.input_names}
     motor_disp = point.motor_fraction * p.motor_displacement
-    guess = np.concatenate([[point.load_torque / motor_disp / 1e6,
-                             motor_disp * point.motor_speed
-                             / (p.pump_displacement * p.pump_speed)], model.z0])
-    sol = np.array(finder(guess)).ravel()
-    res = np.array(ca.Function("r", [unknown], [residual])(sol)).ravel()
-    if not np.all(np.isfinite(sol)) or np.max(np.abs(res)) > 1e-8 or not 0 < sol[1] <= 1:
+    guess = {"hose.p": point.load_torque / motor_disp,
+             "pump.swash_fraction": motor_disp * point.motor_speed
+             / (p.pump_displacement * p.pump_speed)}
+    hold = [n for n in model.state_names if n not in ("hose.p", "inertia.w")]
+    try:
+        solution = solve_steady_state(
+            model, inputs=inputs, parameters=point_parameters(point, motor, p), guess=guess,
+            free=["pump.swash_fraction"], targets={"inertia.w": point.motor_speed},
+            hold=hold)
+    except SteadyStateError as exc:
         raise ValueError(f"no steady state of {model.name!r} at {point.describe()}: "
-                         f"Newton ended at pressure {sol[0]:.4g} MPa, pump fraction "
-                         f"{sol[1]:.4g} with residual {np.max(np.abs(res)):.3g}")
-    return SteadyState(pressure=float(sol[0] * 1e6), pump_fraction=float(sol[1]))
+                         f"{exc}") from None
+    return SteadyState(pressure=solution["hose.p"],
+                       pump_fraction=solution["pump.swash_fraction"])
 
 
 def linear_plant(model: Model, point: OperatingPoint, objective: str = "velocity",
