@@ -164,6 +164,13 @@ def steady_state(system: Model | Component, *, inputs: Mapping[str, float] | Non
         finder = ca.rootfinder("steady_state", "newton", F,
                                {"abstol": tol, "max_iter": max_iter, "error_on_fail": False})
         sol = np.array(finder(w0), dtype=float).ravel()
+        res = np.array(F(sol), dtype=float).ravel()
+        if not (np.all(np.isfinite(res)) and np.abs(res).max(initial=0.0) <= tol * 10):
+            # Plain Newton overshoots from a poor guess: retry with KINSOL's line search.
+            damped = ca.rootfinder("steady_state_damped", "kinsol", F, {
+                "abstol": tol, "max_iter": max_iter, "error_on_fail": False,
+                "strategy": "linesearch", "print_level": 0})
+            sol = np.array(damped(w0), dtype=float).ravel()
     else:
         sol = w0
     res = np.array(F(sol), dtype=float).ravel()
