@@ -276,6 +276,65 @@ class _Simulator:
             U[:, 0] = U[:, 1]
         return U
 
+    def restarted(self, restart_at: np.ndarray, xs0: np.ndarray, z0: np.ndarray,
+                  p: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+        """Integrate with a fresh start at the grid indices `restart_at`: segment by segment
+        (one multi-point integrator per segment, kept for later runs), or, when the steps
+        are dense, every interval in one chained call. Returns unscaled (X, Z) and the
+        summed integrator statistics."""
+        n = self.grid.size - 1
+        if restart_at.size > n // 4:
+            X, Z = self.chained(xs0, z0, p, U)
+            return X, Z, {}
+        bounds = [0, *restart_at.tolist(), n]
+        segments = self.__dict__.setdefault("_segments", {})
+        X = np.zeros((self.model.nx, n + 1))
+        Z = np.zeros((self.model.nz, n + 1))
+        X[:, 0], Z[:, 0] = np.ravel(xs0) * self.nominal, np.ravel(z0)
+        xs, zs = np.ravel(xs0), np.ravel(z0) / self.z_nominal
+        stats: dict[str, Any] = {}
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            if (a, b) not in segments:
+                segments[(a, b)] = ca.integrator("simulate_segment", self.solver, self.dae,
+                                                 float(self.grid[a]), self.grid[a:b + 1],
+                                                 self.opts)
+            seg = segments[(a, b)]
+            u = U[:, a:b + 1].copy()
+            u[:, 0] = u[:, 1]
+            out = seg(x0=xs, z0=zs, p=p, u=u)
+            xf = np.array(out["xf"], dtype=float).reshape(self.model.nx, b - a + 1)
+            zf = np.array(out["zf"], dtype=float).reshape(self.model.nz, b - a + 1)
+            X[:, a:b + 1] = xf * self.nominal[:, None]
+            Z[:, a:b + 1] = zf * self.z_nominal[:, None]
+            xs, zs = xf[:, -1], zf[:, -1]
+            for key, value in seg.stats().items():
+                if isinstance(value, (int, float)) and not isinstance(value, bool):
+                    stats[key] = stats.get(key, 0) + value
+        if not np.all(np.isfinite(X)):
+            raise RuntimeError("the state became non-finite")
+        return X, Z, stats
+
+    def chained(self, xs0: np.ndarray, z0: np.ndarray, p: np.ndarray,
+                U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """All intervals in one call, the integrator restarted at every grid point (a
+        `mapaccum` of the one-interval integrator); (X, Z) unscaled, one column per grid
+        point."""
+        grid, n = self.grid, self.grid.size - 1
+        if getattr(self, "_chain", None) is None:
+            self._chain = self.step_integrator().mapaccum("simulate_chain", n, [0, 1],
+                                                          [0, 1])
+        P = np.vstack([np.tile(np.reshape(p, (-1, 1)), (1, n)), grid[:-1], np.diff(grid)])
+        out = self._chain(x0=xs0, z0=np.asarray(z0, dtype=float) / self.z_nominal, p=P,
+                          u=U[:, 1:])
+        xf = np.array(out["xf"], dtype=float).reshape(self.model.nx, n)
+        zf = np.array(out["zf"], dtype=float).reshape(self.model.nz, n)
+        X = np.hstack([np.reshape(xs0, (-1, 1)), xf]) * self.nominal[:, None]
+        Z = np.hstack([np.reshape(z0, (-1, 1)) / self.z_nominal[:, None], zf]) \
+            * self.z_nominal[:, None]
+        if not np.all(np.isfinite(X)):
+            raise RuntimeError("the state became non-finite")
+        return X, Z
+
     def step_integrator(self) -> ca.Function:
         """One interval in normalized time, for locating a failure interval by interval."""
         tau = ca.SX.sym("tau")
@@ -434,12 +493,31 @@ def simulate(system: Model | Component, t_end: float | None = None, *,
         result.warnings = check_plausibility(model, result)
         return result
     fallback = None
+    # A held input steps at its breakpoints (on the grid). One CVODES call carries its
+    # multistep history across such a jump: the error estimate is then wrong (10x less
+    # accurate than restarting, at rtol 1e-6 on the swing plant) or fails (CV_ERR_FAILURE
+    # at 1e-7). The integrator restarts at those steps instead.
+    steps = [s.breakpoints() for s in signals
+             if s.table is not None and s.table.interpolation == "hold"]
+    steps = np.unique(np.concatenate(steps)) if steps else np.zeros(0)
+    inner = grid[1:-1]
+    if steps.size and inner.size:
+        # Grid points within round-off of a step (the grid merged such near neighbours).
+        pos = np.clip(np.searchsorted(steps, inner), 1, max(steps.size - 1, 1))
+        gap = np.minimum(np.abs(inner - steps[pos - 1]), np.abs(inner - steps[pos % steps.size]))
+        restart_at = np.flatnonzero(gap <= 1e-12 * max(1.0, abs(grid[-1]))) + 1
+    else:
+        restart_at = np.zeros(0, dtype=int)
+    restart = restart_at.size > 0
     try:
-        out = sim.integrator(x0=xs0, z0=z0 / sim.z_nominal, p=p, u=U)
-        X = np.array(out["xf"]).reshape(model.nx, grid.size) * sim.nominal[:, None]
-        Z = np.array(out["zf"]).reshape(model.nz, grid.size) * sim.z_nominal[:, None]
+        if restart:
+            X, Z, stats = sim.restarted(restart_at, xs0, z0, p, U)
+        else:
+            out = sim.integrator(x0=xs0, z0=z0 / sim.z_nominal, p=p, u=U)
+            X = np.array(out["xf"]).reshape(model.nx, grid.size) * sim.nominal[:, None]
+            Z = np.array(out["zf"]).reshape(model.nz, grid.size) * sim.z_nominal[:, None]
+            stats = dict(sim.integrator.stats())
         failure = None
-        stats = dict(sim.integrator.stats())
     except RuntimeError as exc:
         fallback = _last_line(exc)
         X, Z, failure, stats = _march(sim, xs0, z0, p, U)
@@ -452,7 +530,9 @@ def simulate(system: Model | Component, t_end: float | None = None, *,
     # The statistics describe the run that produced the result.
     stats["fallback"] = fallback is not None
     stats["fallback_reason"] = fallback
-    stats["restarted_each_interval"] = fallback is not None
+    stats["restarted_each_interval"] = fallback is not None or restart
+    stats["restart_reason"] = ("held input steps" if restart else None) if fallback is None \
+        else "fallback"
     stats.update({"wall_time": _time.perf_counter() - wall, "build_time": build_time,
                   "solver": sim.solver, "n_intervals": grid.size - 1})
 
