@@ -102,3 +102,11 @@ class FlowSource(Component):
     def build(self) -> None:
         self.port = HydraulicPort()
         self.equation(self.port.q == -self.Q)
+
+
+class BlowUp(Component):
+    """x' = x^2 from x(0) = 1 escapes to infinity at t = 1 (x = 1 / (1 - t))."""
+
+    def build(self) -> None:
+        x = self.variable("x", start=1.0)
+        self.equation(der(x) == x**2)

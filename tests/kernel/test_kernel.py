@@ -22,6 +22,7 @@ from hydrocomp import (
 )
 
 from .parts import (
+    BlowUp,
     Damper,
     FlowSource,
     Ground,
@@ -243,14 +244,6 @@ def test_linear_time_table_and_callable_inputs():
     res2 = simulate(s, 1.0, dt=0.001, inputs={"load.torque": lambda t: np.cos(t)},
                     rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(res2.final("shaft.w"), np.sin(1.0), rtol=1e-6)
-
-
-class BlowUp(Component):
-    """x' = x^2 from x(0) = 1 escapes to infinity at t = 1."""
-
-    def build(self) -> None:
-        x = self.variable("x", start=1.0)
-        self.equation(der(x) == x**2)
 
 
 def test_failed_integration_keeps_the_partial_result():

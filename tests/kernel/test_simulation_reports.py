@@ -10,6 +10,8 @@ import pytest
 from hydrocomp import Component, SimulationError, System, TimeTable, compile, der, simulate
 from hydrocomp.simulate import IntegrationFallbackWarning, _Simulator
 
+from .parts import BlowUp
+
 
 class Decay(Component):
     """x' = -x from x(0) = 1: x = exp(-t)."""
@@ -17,14 +19,6 @@ class Decay(Component):
     def build(self) -> None:
         x = self.variable("x", start=1.0)
         self.equation(der(x) == -x)
-
-
-class BlowUp(Component):
-    """x' = x^2 from x(0) = 1 escapes to infinity at t = 1 (x = 1 / (1 - t))."""
-
-    def build(self) -> None:
-        x = self.variable("x", start=1.0)
-        self.equation(der(x) == x**2)
 
 
 def decay_model():
