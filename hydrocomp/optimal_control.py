@@ -1,0 +1,1004 @@
+"""Optimal control of a compiled model: the semi-explicit DAE optimized directly.
+
+`optimal_control(model, t_grid, controls=..., objective=..., constraints=...)` chooses some of
+the model's inputs on a time grid so as to minimize an objective built from named variables,
+subject to path constraints on named variables, and solves the problem with IPOPT
+(`casadi.nlpsol`, exact first and second derivatives).
+
+Transcription (``method="collocation"``, the default): on every grid interval the
+differential states are polynomials through Radau points of the chosen degree (stiffly
+accurate, so a stiff hydraulic capacitance on a coarse grid is no trouble), the algebraic
+equations hold at every collocation point, and the interval equations are one CasADi
+Function mapped over all intervals. States that nothing else depends on (energy integrals,
+an angle) are *quadratures*: they are not decision variables but sums of the collocation
+quadrature over the intervals, so a model with ten energy accounts costs no more than one
+without them.
+
+``method="single_shooting"`` integrates the model with SUNDIALS over each interval (the
+controls are then the only decision variables, and IPOPT uses a limited-memory Hessian); it
+is the baseline the collocation solve is measured against.
+
+Other inputs follow their given values (a constant, a callable of time or a `TimeTable`),
+time tables inside the model theirs. A table's breakpoint should lie on the grid (a held
+step in the middle of an interval is smeared over it); one that does not is warned about.
+
+Infeasibility and non-convergence raise `OptimalControlError`, which names the constraints
+violated and the times where they are violated, and carries the result at the best iterate:
+for an infeasible problem the trajectory that satisfies the model equations exactly and
+violates the path constraints least (an elastic re-solve, L1 penalty), otherwise the
+iterate of least constraint violation that IPOPT visited.
+"""
+
+from __future__ import annotations
+
+import time as _time
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Union
+
+import casadi as ca
+import numpy as np
+
+from .component import TimeTable
+from .errors import HydrocompError
+from .model import Model
+from .simulate import SimulationResult, simulate
+
+Signal = Union[float, Callable[[float], float], TimeTable]
+Bound = Union[float, Sequence[float], np.ndarray, Callable[[float], float], TimeTable]
+
+
+class OptimalControlError(HydrocompError):
+    """The NLP did not converge or is infeasible; `result` holds the best iterate found."""
+
+    def __init__(self, message: str, result: OptimalControlResult) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+# ------------------------------------------------------------------------ problem parts
+@dataclass(frozen=True)
+class Control:
+    """A model input chosen by the optimizer.
+
+    Attributes:
+        name: the model input.
+        lower, upper: bounds in the input's unit; None takes the input's declared range.
+        interpolation: "constant" (one value per interval) or "linear" (values at the grid
+            points, linear in between).
+        max_rate: optional limit on |du/dt| [input unit per s], between grid values.
+        smoothing: optional weight of ``integral (du/dt)^2 dt`` added to the objective
+            [objective unit s / (input unit)^2], with du/dt taken between grid values; a
+            small weight regularizes flat optima (chattering controls) at a cost in the
+            objective that the result reports (`stats["smoothing_cost"]`).
+        guess: start value (or a signal of time) for the initial simulation.
+    """
+
+    name: str
+    lower: float | None = None
+    upper: float | None = None
+    interpolation: str = "constant"
+    max_rate: float | None = None
+    smoothing: float = 0.0
+    guess: Signal | None = None
+
+
+@dataclass(frozen=True)
+class Integral:
+    """Objective term ``weight * integral over the horizon of (v - reference)^power``."""
+
+    name: str
+    weight: float = 1.0
+    reference: Signal = 0.0
+    power: int = 1
+
+
+@dataclass(frozen=True)
+class Final:
+    """Objective term ``weight * (v(t_end) - reference)^power``."""
+
+    name: str
+    weight: float = 1.0
+    reference: float = 0.0
+    power: int = 1
+
+
+@dataclass(frozen=True)
+class Path:
+    """``lower(t) <= v(t) <= upper(t)`` for a named variable at every grid point after the
+    first. A bound is a number, an array over the grid (length N + 1), a callable of time or
+    a `TimeTable`; infinite entries impose nothing."""
+
+    name: str
+    lower: Bound = -np.inf
+    upper: Bound = np.inf
+
+    @staticmethod
+    def at(name: str, time: float, lower: float = -np.inf, upper: float = np.inf,
+           ) -> PointConstraint:
+        """A bound at one grid point only (a target to reach at a given time)."""
+        return PointConstraint(name, float(time), lower, upper)
+
+
+@dataclass(frozen=True)
+class PointConstraint:
+    """``lower <= v(time) <= upper`` at one grid point."""
+
+    name: str
+    time: float
+    lower: float = -np.inf
+    upper: float = np.inf
+
+
+Objective = Union[Integral, Final, Sequence[Union[Integral, Final]]]
+Constraint = Union[Path, PointConstraint]
+
+
+@dataclass
+class Violation:
+    """A constraint violated (or, for `active`, binding) at one time."""
+
+    constraint: str
+    time: float
+    value: float
+    lower: float
+    upper: float
+
+    @property
+    def amount(self) -> float:
+        return float(max(self.lower - self.value, self.value - self.upper, 0.0))
+
+    def __str__(self) -> str:
+        return (f"{self.constraint} at t = {self.time:g} s: {self.value:.6g} outside "
+                f"[{self.lower:.6g}, {self.upper:.6g}]")
+
+
+@dataclass
+class OptimalControlResult:
+    """The optimal trajectories on the grid and the solver's account.
+
+    ``result["name"]`` gives any observable variable at the grid points (controls as their
+    value at the end of each interval, the left limit, and at t0 their first value).
+    `controls` holds the decision values themselves (N per-interval values or N + 1 nodal
+    values). `stats` has IPOPT's return status, iteration count, wall and solver time and
+    the problem size.
+    """
+
+    t: np.ndarray
+    objective: float
+    success: bool
+    status: str
+    controls: dict[str, np.ndarray]
+    stats: dict[str, Any]
+    violations: list[Violation] = field(default_factory=list)
+    active: dict[str, list[float]] = field(default_factory=dict)
+    _values: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "time":
+            return self.t
+        try:
+            return self._values[name]
+        except KeyError:
+            raise KeyError(f"no trajectory named {name!r}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._values
+
+    @property
+    def names(self) -> list[str]:
+        return list(self._values)
+
+    def final(self, name: str) -> float:
+        return float(self[name][-1])
+
+
+# --------------------------------------------------------------------------- signals
+def _segments(spec: Signal, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(c0, c1) per interval such that the signal is c0 + c1 (t - t_k) on (t_k, t_k+1)."""
+    starts, ends = grid[:-1], grid[1:]
+    if isinstance(spec, TimeTable):
+        mid = 0.5 * (starts + ends)
+        slope = spec.slope(mid)
+        return spec(mid) - slope * (mid - starts), slope
+    if callable(spec):
+        values = np.array([float(spec(float(t))) for t in grid])
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"signal {spec!r} is not finite on the grid")
+        return values[:-1], np.diff(values) / np.diff(grid)
+    value = float(spec)
+    if not np.isfinite(value):
+        raise ValueError(f"signal value {spec!r} is not finite")
+    return np.full(starts.size, value), np.zeros(starts.size)
+
+
+def _bound_on_grid(bound: Bound, grid: np.ndarray, what: str) -> np.ndarray:
+    if isinstance(bound, TimeTable):
+        return np.asarray(bound(grid), dtype=float)
+    if callable(bound):
+        return np.array([float(bound(float(t))) for t in grid])
+    arr = np.asarray(bound, dtype=float)
+    if arr.ndim == 0:
+        return np.full(grid.size, float(arr))
+    if arr.shape != grid.shape:
+        raise ValueError(f"{what}: a bound array needs one value per grid point "
+                         f"({grid.size}), got shape {arr.shape}")
+    return arr
+
+
+class _Tracker(ca.Callback):
+    """IPOPT iteration callback that keeps the iterate of least constraint violation."""
+
+    def __init__(self, nx: int, ng: int, violation: Callable[[np.ndarray, np.ndarray], float]
+                 ) -> None:
+        ca.Callback.__init__(self)
+        self.nx, self.ng = nx, ng
+        self.violation = violation
+        self.best: tuple[float, float, np.ndarray] | None = None
+        self.construct("best_iterate", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg: list[ca.DM]) -> list[ca.DM]:
+        x = np.array(arg[0]).ravel()
+        f = float(arg[1])
+        g = np.array(arg[2]).ravel()
+        v = self.violation(x, g)
+        if self.best is None or (v, f) < (self.best[0], self.best[1]) or (
+                v <= 1e-6 and f < self.best[1]):
+            self.best = (v, f, x.copy())
+        return [ca.DM(0)]
+
+
+# --------------------------------------------------------------------------- the problem
+class OptimalControlProblem:
+    """A transcribed optimal-control problem of a compiled `Model` (see the module text).
+
+    Args:
+        model: the compiled model.
+        t_grid: the control grid [s], strictly increasing (N + 1 points).
+        controls: the inputs chosen by the optimizer (names or `Control`s).
+        objective: an `Integral`, a `Final` or a list of them (minimized).
+        constraints: `Path` and `PointConstraint`s on named variables.
+        initial: initial values of states by name (the others take their start values);
+            all initial states are fixed.
+        inputs: values of the other model inputs (constant, callable, `TimeTable`); inputs
+            not given keep their start value.
+        parameters: parameter overrides by name.
+        degree: number of Radau collocation points per interval.
+        method: "collocation" or "single_shooting".
+        warm_start: a `SimulationResult` (or an earlier `OptimalControlResult`) to start
+            from; without it the model is simulated with the controls' guesses.
+        objective_scale: the objective is divided by this inside the NLP (default: its
+            nominal size, see `_default_objective_scale`).
+        solver_options: IPOPT options (``{"max_iter": 500}``) and nlpsol options.
+    """
+
+    def __init__(self, model: Model, t_grid: Sequence[float], *,
+                 controls: Sequence[str | Control], objective: Objective,
+                 constraints: Sequence[Constraint] = (),
+                 initial: Mapping[str, float] | None = None,
+                 inputs: Mapping[str, Signal] | None = None,
+                 parameters: Mapping[str, float] | None = None, degree: int = 3,
+                 method: str = "collocation",
+                 warm_start: SimulationResult | OptimalControlResult | None = None,
+                 objective_scale: float | None = None,
+                 solver_options: Mapping[str, Any] | None = None) -> None:
+        self.model = model
+        grid = np.asarray(t_grid, dtype=float).ravel()
+        if grid.size < 2 or np.any(np.diff(grid) <= 0) or not np.all(np.isfinite(grid)):
+            raise ValueError("optimal_control: t_grid needs at least two strictly increasing "
+                             "finite times")
+        self.grid = grid
+        self.N = grid.size - 1
+        self.h = np.diff(grid)
+        if method not in ("collocation", "single_shooting"):
+            raise ValueError(f"method must be 'collocation' or 'single_shooting', got "
+                             f"{method!r}")
+        self.method = method
+        if not (isinstance(degree, int) and 1 <= degree <= 9):
+            raise ValueError(f"degree must be an integer from 1 to 9, got {degree!r}")
+        self.degree = degree
+        self.p_values = model.parameter_vector(dict(parameters or {}))
+        self.parameters = dict(parameters or {})
+        self.initial = dict(initial or {})
+        x0, z0 = model.initial_values(self.initial)
+        self.x_start, self.z_start = x0, z0
+        self.objective_scale = objective_scale
+        self.solver_options = dict(solver_options or {})
+
+        self._setup_controls(controls)
+        self._setup_signals(dict(inputs or {}))
+        self._setup_states()
+        self.objective_terms = list(objective) if isinstance(objective, (list, tuple)) \
+            else [objective]
+        if not self.objective_terms:
+            raise ValueError("optimal_control: the objective has no terms")
+        self.constraints = list(constraints)
+        self._setup_expressions()
+        wall = _time.perf_counter()
+        if method == "collocation":
+            self._transcribe_collocation()
+        else:
+            self._transcribe_shooting()
+        self._add_common_constraints()
+        self.build_time = _time.perf_counter() - wall
+        self._warm_start = warm_start
+
+    # ------------------------------------------------------------------ set-up
+    def _setup_controls(self, controls: Sequence[str | Control]) -> None:
+        model = self.model
+        specs = [c if isinstance(c, Control) else Control(str(c)) for c in controls]
+        if not specs:
+            raise ValueError("optimal_control: give at least one control")
+        self.controls: list[Control] = []
+        lower, upper = [], []
+        for c in specs:
+            if c.name not in model.input_names:
+                raise KeyError(f"optimal_control: {c.name!r} is not an input of model "
+                               f"{model.name!r}; its inputs are {model.input_names}")
+            if c.interpolation not in ("constant", "linear"):
+                raise ValueError(f"control {c.name!r}: interpolation must be 'constant' or "
+                                 f"'linear', got {c.interpolation!r}")
+            info = model.info(c.name)
+            lo = info.min if c.lower is None else c.lower
+            hi = info.max if c.upper is None else c.upper
+            lo = -np.inf if lo is None else float(lo)
+            hi = np.inf if hi is None else float(hi)
+            if not lo <= hi:
+                raise ValueError(f"control {c.name!r}: lower bound {lo} above upper {hi}")
+            if c.max_rate is not None and not c.max_rate > 0:
+                raise ValueError(f"control {c.name!r}: max_rate must be > 0, got "
+                                 f"{c.max_rate!r}")
+            self.controls.append(c)
+            lower.append(lo)
+            upper.append(hi)
+        names = [c.name for c in self.controls]
+        if len(set(names)) != len(names):
+            raise ValueError(f"optimal_control: a control is given twice: {names}")
+        self.control_index = [model.input_names.index(n) for n in names]
+        # Decision variables are controls divided by their nominal values (as states are):
+        # IPOPT's bound relaxation and tolerances are absolute.
+        nominal = np.array([model.info(n).nominal or 1.0 for n in names])
+        self.u_nominal = np.where(nominal > 0, nominal, 1.0)
+        self.u_lower = np.array(lower) / self.u_nominal
+        self.u_upper = np.array(upper) / self.u_nominal
+        # All controls share one interpolation (the transcription is simpler and they are
+        # usually alike); mixed requests are refused rather than approximated.
+        kinds = {c.interpolation for c in self.controls}
+        if len(kinds) > 1:
+            raise ValueError("optimal_control: all controls need the same interpolation, got "
+                             f"{sorted(kinds)}")
+        self.linear_controls = kinds == {"linear"}
+        self.nc = len(self.controls)
+        self.n_u_nodes = self.N + 1 if self.linear_controls else self.N
+
+    def _setup_signals(self, inputs: dict[str, Signal]) -> None:
+        model = self.model
+        control_names = {c.name for c in self.controls}
+        unknown = [k for k in inputs if k not in model.input_names]
+        if unknown:
+            raise KeyError(f"optimal_control: model {model.name!r} has no input(s) {unknown}; "
+                           f"its inputs are {model.input_names}")
+        clash = sorted(set(inputs) & control_names)
+        if clash:
+            raise ValueError(f"optimal_control: {clash} are controls and cannot also be given "
+                             f"as inputs")
+        self.other_index = [k for k, n in enumerate(model.input_names) if n not in control_names]
+        self.other_specs: list[Signal] = [inputs.get(model.input_names[k], float(model.u0[k]))
+                                          for k in self.other_index]
+        signals = self.other_specs + list(model.tables)
+        self.n_sig = len(signals)
+        c0 = np.zeros((self.n_sig, self.N))
+        c1 = np.zeros((self.n_sig, self.N))
+        inner = self.grid[1:-1]
+        for s, spec in enumerate(signals):
+            c0[s], c1[s] = _segments(spec, self.grid)
+            if isinstance(spec, TimeTable):
+                bps = spec.breakpoints
+                bps = bps[(bps > self.grid[0]) & (bps < self.grid[-1])]
+                off = bps[np.min(np.abs(bps[:, None] - inner[None, :]), axis=1,
+                                 initial=np.inf) > 1e-9 * max(1.0, abs(self.grid[-1]))] \
+                    if inner.size else bps
+                if off.size:
+                    warnings.warn(f"optimal_control: time-table breakpoints {off[:5]} are not "
+                                  f"on the grid; the table is linearized over those intervals",
+                                  stacklevel=3)
+        self.sig_c0, self.sig_c1 = c0, c1
+
+    def _setup_states(self) -> None:
+        model = self.model
+        rhs = ca.vertcat(model.ode, model.alg)
+        used = set(ca.jacobian_sparsity(rhs, model.x).get_triplet()[1]) if model.nx else set()
+        self.dyn = [k for k in range(model.nx) if k in used]
+        self.quad = [k for k in range(model.nx) if k not in used]
+        self.nd, self.nq, self.nz = len(self.dyn), len(self.quad), model.nz
+        nominal = np.array([model.info(n).nominal or 1.0 for n in model.state_names])
+        self.x_nominal = np.where(nominal > 0, nominal, 1.0)
+        z_nom = np.array([model.info(n).nominal or 1.0 for n in model.algebraic_names])
+        self.z_nominal = np.where(z_nom > 0, z_nom, 1.0)
+        # Symbols of a point: time, dynamic states, algebraic, controls, other signals,
+        # quadratures, parameters.
+        self.s_t = ca.SX.sym("t")
+        self.s_xd = ca.SX.sym("xd", self.nd)
+        self.s_xq = ca.SX.sym("xq", self.nq)
+        self.s_z = ca.SX.sym("z", self.nz)
+        self.s_uc = ca.SX.sym("uc", self.nc)
+        self.s_sig = ca.SX.sym("sig", self.n_sig)
+        self.s_p = ca.SX.sym("p", model.n_parameters)
+        x_full = [None] * model.nx
+        for i, k in enumerate(self.dyn):
+            x_full[k] = self.s_xd[i] * self.x_nominal[k]
+        for i, k in enumerate(self.quad):
+            x_full[k] = self.s_xq[i] * self.x_nominal[k]
+        u_full = [None] * model.nu
+        for i, k in enumerate(self.control_index):
+            u_full[k] = self.s_uc[i] * self.u_nominal[i]
+        for i, k in enumerate(self.other_index):
+            u_full[k] = self.s_sig[i]
+        n_other = len(self.other_index)
+        table = [self.s_sig[n_other + i] for i in range(model.table_u.numel())]
+        self._point_old = [model.t, model.x, model.z, model.u, model.table_u, model.p]
+        self._point_new = [self.s_t, ca.vertcat(*x_full) if x_full else ca.SX(0, 1),
+                           self.s_z * ca.DM(self.z_nominal) if self.nz else ca.SX(0, 1),
+                           ca.vertcat(*u_full) if u_full else ca.SX(0, 1),
+                           ca.vertcat(*table) if table else ca.SX(0, 1), self.s_p]
+
+    def _at_point(self, expr: ca.SX) -> ca.SX:
+        """An expression of the model's symbols in the problem's scaled point symbols."""
+        return ca.substitute([expr], self._point_old, self._point_new)[0]
+
+    def _named(self, name: str) -> ca.SX:
+        try:
+            return self._at_point(self.model.expression(name))
+        except KeyError as exc:
+            raise KeyError(f"optimal_control: {exc.args[0]}") from None
+
+    def _setup_expressions(self) -> None:
+        model = self.model
+        nom = self.x_nominal
+        ode = self._at_point(model.ode)
+        self.e_ode_d = ca.vertcat(*[ode[k] / nom[k] for k in self.dyn]) if self.nd \
+            else ca.SX(0, 1)
+        self.e_ode_q = ca.vertcat(*[ode[k] / nom[k] for k in self.quad]) if self.nq \
+            else ca.SX(0, 1)
+        self.e_alg = self._at_point(model.alg)
+        # Integral objective terms: integrands of the point, with the reference as a signal.
+        self.s_ref = ca.SX.sym("ref", len(self.objective_terms))
+        integrands, finals = [], []
+        self.ref_c0 = np.zeros((len(self.objective_terms), self.N))
+        self.ref_c1 = np.zeros_like(self.ref_c0)
+        for i, term in enumerate(self.objective_terms):
+            if not isinstance(term, (Integral, Final)):
+                raise TypeError(f"optimal_control: objective terms are Integral or Final, got "
+                                f"{term!r}")
+            if term.power not in (1, 2):
+                raise ValueError(f"objective term {term.name!r}: power must be 1 or 2, got "
+                                 f"{term.power!r}")
+            v = self._named(term.name)
+            if isinstance(term, Integral):
+                if self.nq and ca.depends_on(v, self.s_xq):
+                    raise ValueError(f"objective: Integral({term.name!r}) depends on a "
+                                     f"quadrature state; integrate its derivative instead")
+                self.ref_c0[i], self.ref_c1[i] = _segments(term.reference, self.grid)
+                integrands.append(term.weight * (v - self.s_ref[i]) ** term.power)
+            else:
+                finals.append(term.weight * (v - term.reference) ** term.power)
+        self.e_integrand = ca.sum1(ca.vertcat(*integrands)) if integrands else ca.SX(0)
+        self.e_final = ca.sum1(ca.vertcat(*finals)) if finals else ca.SX(0)
+        # Path constraints: values at the grid points, scaled by the variable's nominal.
+        rows, lower, upper, labels = [], [], [], []
+        for c in self.constraints:
+            if isinstance(c, PointConstraint):
+                k = int(np.argmin(np.abs(self.grid - c.time)))
+                if abs(self.grid[k] - c.time) > 1e-9 * max(1.0, abs(self.grid[-1])) or k == 0:
+                    raise ValueError(f"constraint on {c.name!r} at t = {c.time:g} s: the time "
+                                     f"must be a grid point after the first")
+                lo = np.full(self.N + 1, -np.inf)
+                hi = np.full(self.N + 1, np.inf)
+                lo[k], hi[k] = c.lower, c.upper
+            elif isinstance(c, Path):
+                lo = _bound_on_grid(c.lower, self.grid, f"constraint on {c.name!r}")
+                hi = _bound_on_grid(c.upper, self.grid, f"constraint on {c.name!r}")
+            else:
+                raise TypeError(f"optimal_control: constraints are Path or PointConstraint, "
+                                f"got {c!r}")
+            if np.any(lo[1:] > hi[1:]):
+                k = int(np.argmax(lo[1:] > hi[1:])) + 1
+                raise ValueError(f"constraint on {c.name!r}: lower bound {lo[k]} above upper "
+                                 f"{hi[k]} at t = {self.grid[k]:g} s")
+            try:
+                scale = self.model.info(c.name).nominal or 1.0
+            except KeyError:
+                scale = 1.0
+            rows.append(self._named(c.name) / scale)
+            lower.append(lo[1:] / scale)
+            upper.append(hi[1:] / scale)
+            labels.append(c.name)
+        self.path_labels = labels
+        self.path_scale = np.array([self.model.info(n).nominal or 1.0 if n in
+                                    self.model.observable_names else 1.0 for n in labels])
+        self.e_path = ca.vertcat(*rows) if rows else ca.SX(0, 1)
+        self.path_lower = np.array(lower).reshape(len(rows), self.N)
+        self.path_upper = np.array(upper).reshape(len(rows), self.N)
+        # Everything observable, for the result.
+        self.e_observe = self._at_point(ca.vertcat(*[model.expression(n)
+                                                     for n in model.observable_names]))
+        point = [self.s_t, self.s_xd, self.s_xq, self.s_z, self.s_uc, self.s_sig, self.s_p]
+        names = ["t", "xd", "xq", "z", "uc", "sig", "p"]
+        self.f_end = ca.Function("end_point", point, [self.e_path, self.e_final], names,
+                                 ["path", "final"])
+        self.f_observe = ca.Function("observe", point, [self.e_observe], names, ["v"])
+
+    # ------------------------------------------------------------------ transcriptions
+    def _control_symbols(self) -> tuple[ca.MX, ca.MX, ca.MX]:
+        """The control decision matrix and its values at the start and end of intervals."""
+        U = ca.MX.sym("U", self.nc, self.n_u_nodes)
+        if self.linear_controls:
+            return U, U[:, :-1], U[:, 1:]
+        return U, U, U
+
+    def _transcribe_collocation(self) -> None:
+        d, nd, nz, nq, N = self.degree, self.nd, self.nz, self.nq, self.N
+        tau = np.append(0.0, ca.collocation_points(d, "radau"))
+        # C[r, j]: derivative at tau_j of the r-th Lagrange polynomial through tau_0..tau_d
+        # (the state); B[j]: Radau quadrature weight of point j, the integral of the
+        # Lagrange polynomial through the collocation points tau_1..tau_d alone (where the
+        # integrands are evaluated).
+        C = np.zeros((d + 1, d + 1))
+        B = np.zeros(d + 1)
+        for r in range(d + 1):
+            coeff = np.poly1d([1.0])
+            for s in range(d + 1):
+                if s != r:
+                    coeff *= np.poly1d([1.0, -tau[s]]) / (tau[r] - tau[s])
+            dcoeff = np.polyder(coeff)
+            for j in range(d + 1):
+                C[r, j] = dcoeff(tau[j])
+        for r in range(1, d + 1):
+            coeff = np.poly1d([1.0])
+            for s in range(1, d + 1):
+                if s != r:
+                    coeff *= np.poly1d([1.0, -tau[s]]) / (tau[r] - tau[s])
+            B[r] = np.polyint(coeff)(1.0)
+        self.tau = tau
+
+        xs = ca.SX.sym("xs", nd)
+        Xc = ca.SX.sym("Xc", nd, d)
+        Zc = ca.SX.sym("Zc", nz, d)
+        ua, ub = ca.SX.sym("ua", self.nc), ca.SX.sym("ub", self.nc)
+        s0, s1 = ca.SX.sym("s0", self.n_sig), ca.SX.sym("s1", self.n_sig)
+        r0 = ca.SX.sym("r0", self.s_ref.numel())
+        r1 = ca.SX.sym("r1", self.s_ref.numel())
+        t0, h = ca.SX.sym("t0"), ca.SX.sym("h")
+        point = ca.Function("point", [self.s_t, self.s_xd, self.s_z, self.s_uc, self.s_sig,
+                                      self.s_ref, self.s_p],
+                            [self.e_ode_d, self.e_alg, self.e_ode_q, self.e_integrand])
+        defects, algs = [], []
+        quad = ca.SX.zeros(nq)
+        integral = ca.SX(0)
+        for j in range(1, d + 1):
+            xp = sum((C[r, j] * (xs if r == 0 else Xc[:, r - 1]) for r in range(d + 1)),
+                     ca.SX.zeros(nd))
+            tj = tau[j] * h
+            uj = (1 - tau[j]) * ua + tau[j] * ub
+            f_d, g, f_q, w = point(t0 + tj, Xc[:, j - 1], Zc[:, j - 1], uj, s0 + s1 * tj,
+                                   r0 + r1 * tj, self.s_p)
+            defects.append(h * f_d - xp)
+            algs.append(g)
+            quad += h * B[j] * f_q
+            integral += h * B[j] * w
+        F = ca.Function("interval", [xs, Xc, Zc, ua, ub, s0, s1, r0, r1, t0, h, self.s_p],
+                        [ca.horzcat(*defects), ca.horzcat(*algs), quad, integral])
+        self.interval_function = F
+        Fmap = F.map(N, "thread", 2) if N >= 8 else F.map(N)
+
+        # Decision variables: collocation states and algebraics per interval, controls.
+        Xc_all = ca.MX.sym("X", nd * d, N)
+        Zc_all = ca.MX.sym("Z", nz * d, N)
+        U, Ua, Ub = self._control_symbols()
+        x0s = self.x_start[self.dyn] / self.x_nominal[self.dyn]
+        X_end = Xc_all[(d - 1) * nd:, :] if nd else ca.MX(0, N)
+        X_start = ca.horzcat(ca.DM(x0s), X_end[:, :-1]) if nd else ca.MX(0, N)
+        Xc_blocks = ca.reshape(Xc_all, nd, d * N)
+        Zc_blocks = ca.reshape(Zc_all, nz, d * N)
+        defect, alg, quad_k, integral_k = Fmap(
+            X_start, Xc_blocks, Zc_blocks, Ua, Ub, self.sig_c0, self.sig_c1, self.ref_c0,
+            self.ref_c1, self.grid[:-1], self.h, self.p_values)
+        Z_end = Zc_all[(d - 1) * nz:, :] if nz else ca.MX(0, N)
+        self._finish(w=[ca.vec(Xc_all), ca.vec(Zc_all), ca.vec(U)],
+                     g_dyn=[ca.vec(defect), ca.vec(alg)], X_end=X_end, Z_end=Z_end,
+                     Ub=Ub, quad_k=quad_k, integral_k=integral_k, U=U)
+
+    def _transcribe_shooting(self) -> None:
+        nq, nz, N = self.nq, self.nz, self.N
+        # One interval in normalized time s in [0, 1]: t = t0 + s h.
+        s = ca.SX.sym("s")
+        ua, ub = ca.SX.sym("ua", self.nc), ca.SX.sym("ub", self.nc)
+        s0, s1 = ca.SX.sym("s0", self.n_sig), ca.SX.sym("s1", self.n_sig)
+        r0 = ca.SX.sym("r0", self.s_ref.numel())
+        r1 = ca.SX.sym("r1", self.s_ref.numel())
+        t0, h = ca.SX.sym("t0"), ca.SX.sym("h")
+        params = ca.vertcat(ua, ub, s0, s1, r0, r1, t0, h, self.s_p)
+        sub_old = [self.s_t, self.s_uc, self.s_sig, self.s_ref]
+        sub_new = [t0 + s * h, (1 - s) * ua + s * ub, s0 + s1 * s * h, r0 + r1 * s * h]
+        ode_d, ode_q, alg, w = ca.substitute(
+            [self.e_ode_d, self.e_ode_q, self.e_alg, self.e_integrand], sub_old, sub_new)
+        dae = {"x": self.s_xd, "z": self.s_z, "p": params, "t": s, "ode": h * ode_d,
+               "quad": ca.vertcat(h * ode_q, h * w)}
+        if nz:
+            dae["alg"] = alg
+        opts = {"abstol": 1e-8, "reltol": 1e-8, "max_num_steps": 100000,
+                "show_eval_warnings": False, "disable_internal_warnings": True}
+        if nz:
+            opts["calc_ic"] = True
+        step = ca.integrator("step", "idas" if nz else "cvodes", dae, 0.0, 1.0, opts)
+        U, Ua, Ub = self._control_symbols()
+        X = ca.DM(self.x_start[self.dyn] / self.x_nominal[self.dyn])
+        z_guess = ca.DM(self.z_start / self.z_nominal) if nz else ca.DM(0, 1)
+        x_ends, z_ends, q_ends = [], [], []
+        # Sequential by nature: each interval starts where the previous one ended.
+        for k in range(N):
+            out = step(x0=X, z0=z_guess, p=ca.vertcat(
+                Ua[:, k], Ub[:, k], self.sig_c0[:, k], self.sig_c1[:, k], self.ref_c0[:, k],
+                self.ref_c1[:, k], self.grid[k], self.h[k], self.p_values))
+            X = out["xf"]
+            x_ends.append(X)
+            z_ends.append(out["zf"])
+            q_ends.append(out["qf"])
+        Q = ca.horzcat(*q_ends)
+        self._finish(w=[ca.vec(U)], g_dyn=[], X_end=ca.horzcat(*x_ends),
+                     Z_end=ca.horzcat(*z_ends) if nz else ca.MX(0, N), Ub=Ub,
+                     quad_k=Q[:nq, :], integral_k=Q[nq:, :], U=U)
+
+    def _finish(self, *, w: list[ca.MX], g_dyn: list[ca.MX], X_end: ca.MX, Z_end: ca.MX,
+                Ub: ca.MX, quad_k: ca.MX, integral_k: ca.MX, U: ca.MX) -> None:
+        """Objective, path constraints and the NLP from the per-interval pieces."""
+        N, nq = self.N, self.nq
+        q0 = self.x_start[self.quad] / self.x_nominal[self.quad]
+        Q_end = ca.cumsum(quad_k, 1) + ca.repmat(ca.DM(q0), 1, N) if nq else ca.MX(0, N)
+        f_end = self.f_end.map(N)
+        path, final = f_end(self.grid[1:], X_end, Q_end, Z_end, Ub, self._end_signals(),
+                            self.p_values)
+        objective = final[:, -1] + ca.sum2(integral_k)
+        self.nlp_w = ca.vertcat(*w)
+        self.U_sym = U
+        self.objective_expr = objective
+        self.g_parts = list(g_dyn)
+        self.g_lower, self.g_upper, self.g_labels = [], [], []
+        for part in g_dyn:
+            n = part.numel()
+            self.g_lower.append(np.zeros(n))
+            self.g_upper.append(np.zeros(n))
+            self.g_labels.append(("dynamics", None, n))
+        if self.e_path.numel():
+            keep = np.isfinite(self.path_lower) | np.isfinite(self.path_upper)
+            idx = np.flatnonzero(keep.ravel(order="F"))
+            self.g_parts.append(ca.vec(path)[idx.tolist()])
+            self.g_lower.append(self.path_lower.ravel(order="F")[idx])
+            self.g_upper.append(self.path_upper.ravel(order="F")[idx])
+            self.g_labels.append(("path", idx, idx.size))
+        self.trajectory_function = ca.Function(
+            "trajectories", [self.nlp_w], [X_end, Q_end, Z_end, Ub, path])
+
+    def _end_signals(self) -> np.ndarray:
+        return self.sig_c0 + self.sig_c1 * self.h
+
+    def _add_common_constraints(self) -> None:
+        U = self.U_sym
+        smoothing = ca.MX(0)
+        for i, c in enumerate(self.controls):
+            if c.smoothing and self.n_u_nodes >= 2:
+                du = ca.vec(U[i, 1:] - U[i, :-1]) * self.u_nominal[i]
+                spacing = self.h if self.linear_controls else 0.5 * (self.h[:-1] + self.h[1:])
+                smoothing += c.smoothing * ca.sum1(du**2 / ca.DM(spacing))
+        self.smoothing_expr = smoothing
+        self.objective_expr = self.objective_expr + smoothing
+        for i, c in enumerate(self.controls):
+            if c.max_rate is None or self.n_u_nodes < 2:
+                continue
+            du = ca.vec(U[i, 1:] - U[i, :-1])
+            rate = c.max_rate / self.u_nominal[i]
+            if self.linear_controls:
+                limit = rate * self.h
+            else:  # between the centres of consecutive intervals
+                limit = rate * 0.5 * (self.h[:-1] + self.h[1:])
+            self.g_parts.append(du)
+            self.g_lower.append(-limit)
+            self.g_upper.append(limit)
+            self.g_labels.append((f"rate of {c.name}", None, du.numel()))
+        self.g = ca.vertcat(*self.g_parts) if self.g_parts else ca.MX(0, 1)
+        self.lbg = np.concatenate(self.g_lower) if self.g_lower else np.zeros(0)
+        self.ubg = np.concatenate(self.g_upper) if self.g_upper else np.zeros(0)
+        nw = self.nlp_w.numel()
+        self.lbw, self.ubw = np.full(nw, -np.inf), np.full(nw, np.inf)
+        nU = self.nc * self.n_u_nodes
+        offset = nw - nU if self.method == "collocation" else 0
+        self._u_slice = slice(offset, offset + nU)
+        self.lbw[self._u_slice] = np.tile(self.u_lower, self.n_u_nodes)
+        self.ubw[self._u_slice] = np.tile(self.u_upper, self.n_u_nodes)
+
+    # ------------------------------------------------------------------ NLP access
+    @property
+    def nlp(self) -> dict[str, ca.MX]:
+        """The NLP as ``{"x", "f", "g"}`` (unscaled objective), e.g. for derivative checks."""
+        return {"x": self.nlp_w, "f": self.objective_expr, "g": self.g}
+
+    def initial_guess(self) -> np.ndarray:
+        """The NLP's start point from the warm start (or a simulation with the guesses)."""
+        source = self._warm_start if self._warm_start is not None else self._simulate_guess()
+        model = self.model
+
+        def trajectory(name: str, times: np.ndarray, default: float) -> np.ndarray:
+            if source is not None and name in source:
+                return np.interp(times, source["time"], source[name])
+            return np.full(times.shape, default)
+
+        u_times = self.grid if self.linear_controls else 0.5 * (self.grid[:-1] + self.grid[1:])
+        U = np.vstack([np.clip(trajectory(c.name, u_times, self._control_default(c, i))
+                               / self.u_nominal[i], self.u_lower[i], self.u_upper[i])
+                       for i, c in enumerate(self.controls)])
+        parts: list[np.ndarray] = []
+        if self.method == "collocation":
+            tc = (self.grid[:-1, None] + self.tau[None, 1:] * self.h[:, None]).ravel()
+            Xc = np.vstack([trajectory(model.state_names[k], tc, self.x_start[k])
+                            / self.x_nominal[k] for k in self.dyn]) if self.nd \
+                else np.zeros((0, tc.size))
+            Zc = np.vstack([trajectory(n, tc, self.z_start[i]) / self.z_nominal[i]
+                            for i, n in enumerate(model.algebraic_names)]) if self.nz \
+                else np.zeros((0, tc.size))
+            d = self.degree
+            # (nd, d*N) column blocks -> (nd*d, N) with point j of interval k in rows j*nd.
+            parts.append(Xc.reshape(self.nd, self.N, d).transpose(2, 0, 1)
+                         .reshape(d * self.nd, self.N).ravel(order="F"))
+            parts.append(Zc.reshape(self.nz, self.N, d).transpose(2, 0, 1)
+                         .reshape(d * self.nz, self.N).ravel(order="F"))
+        parts.append(U.ravel(order="F"))
+        return np.concatenate(parts)
+
+    def _default_objective_scale(self) -> float:
+        """Each term at its variables' nominal size: weight n^power (times the horizon for
+        an integral)."""
+        total = 0.0
+        for term in self.objective_terms:
+            try:
+                nominal = self.model.info(term.name).nominal or 1.0
+            except KeyError:
+                nominal = 1.0
+            size = abs(term.weight) * abs(nominal) ** term.power
+            if isinstance(term, Integral):
+                size *= self.grid[-1] - self.grid[0]
+            total += size
+        return total if total > 0 else 1.0
+
+    def _control_default(self, c: Control, i: int) -> float:
+        value = c.guess if isinstance(c.guess, (int, float)) else \
+            self.model.u0[self.control_index[i]]
+        return float(value)
+
+    def _simulate_guess(self) -> SimulationResult | None:
+        inputs: dict[str, Signal] = {}
+        for i, c in enumerate(self.controls):
+            guess = c.guess if c.guess is not None else float(np.clip(
+                self.model.u0[self.control_index[i]], self.u_lower[i] * self.u_nominal[i],
+                self.u_upper[i] * self.u_nominal[i]))
+            inputs[c.name] = guess
+        for k, spec in zip(self.other_index, self.other_specs):
+            inputs[self.model.input_names[k]] = spec
+        initial = {**{n: float(v) for n, v in zip(self.model.state_names, self.x_start)},
+                   **self.initial}
+        try:
+            return simulate(self.model, t=self.grid, inputs=inputs, initial=initial,
+                            parameters=self.parameters)
+        except HydrocompError as exc:
+            partial = getattr(exc, "result", None)
+            warnings.warn(f"optimal_control: the initial-guess simulation failed ({exc}); "
+                          f"starting from its partial result", stacklevel=3)
+            return partial
+
+    # ------------------------------------------------------------------ solving
+    def solve(self, x0: np.ndarray | None = None) -> OptimalControlResult:
+        """Solve with IPOPT; returns the result even when IPOPT fails (see `success`)."""
+        wall = _time.perf_counter()
+        w0 = self.initial_guess() if x0 is None else np.asarray(x0, dtype=float)
+        w0 = np.clip(w0, self.lbw, self.ubw)
+        guess_time = _time.perf_counter() - wall
+        scale = self.objective_scale or self._default_objective_scale()
+
+        def violation(w: np.ndarray, g: np.ndarray) -> float:
+            return float(max(np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg,
+                                                                         initial=0.0),
+                             np.max(self.lbw - w, initial=0.0), np.max(w - self.ubw,
+                                                                      initial=0.0)))
+
+        tracker = _Tracker(self.nlp_w.numel(), self.g.numel(), violation)
+        ipopt = {"print_level": 0, "max_iter": 3000, "tol": 1e-8,
+                 "acceptable_tol": 1e-6, "mu_strategy": "adaptive"}
+        nlp_opts: dict[str, Any] = {"print_time": False, "iteration_callback": tracker}
+        if self.method == "single_shooting":
+            ipopt["hessian_approximation"] = "limited-memory"
+        for key, value in self.solver_options.items():
+            (nlp_opts if key in ("expand", "print_time", "jit", "compiler", "jit_options")
+             else ipopt)[key] = value
+        nlp_opts["ipopt"] = ipopt
+        solver = ca.nlpsol("ocp", "ipopt", {"x": self.nlp_w, "f": self.objective_expr / scale,
+                                            "g": self.g}, nlp_opts)
+        setup_time = _time.perf_counter() - wall - guess_time
+        sol = solver(x0=w0, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg)
+        stats = solver.stats()
+        self._last_stats = stats
+        status = str(stats.get("return_status", "unknown"))
+        success = bool(stats.get("success", False))
+        w = np.array(sol["x"]).ravel()
+        lam_g = np.array(sol["lam_g"]).ravel()
+        # An infeasible verdict ends at a minimizer of the constraint violation (IPOPT's
+        # restoration phase); other failures keep the least-violating iterate seen.
+        diagnosis = None
+        if status == "Infeasible_Problem_Detected" and self._path_rows() is not None:
+            w, diagnosis = self._elastic(w, ipopt, nlp_opts)
+            lam_g = np.zeros_like(lam_g)
+        elif not success and tracker.best is not None:
+            w = tracker.best[2]
+            lam_g = np.zeros_like(lam_g)
+        solve_time = _time.perf_counter() - wall - guess_time
+        result = self._result(w, lam_g, success, status, {
+            "return_status": status, "iterations": int(stats.get("iter_count", -1)),
+            "solve_time_s": solve_time, "guess_time_s": guess_time,
+            "solver_setup_time_s": setup_time,
+            "build_time_s": self.build_time, "n_variables": int(self.nlp_w.numel()),
+            "n_constraints": int(self.g.numel()), "n_intervals": self.N,
+            "degree": self.degree if self.method == "collocation" else None,
+            "method": self.method, "objective_scale": scale,
+            "t_wall_nlp_f": stats.get("t_wall_nlp_f"),
+            "t_wall_total": stats.get("t_wall_total"), "elastic_status": diagnosis})
+        return result
+
+    def _path_rows(self) -> slice | None:
+        start = 0
+        for kind, _, n in self.g_labels:
+            if kind == "path":
+                return slice(start, start + n)
+            start += n
+        return None
+
+    def _elastic(self, w: np.ndarray, ipopt: dict[str, Any], nlp_opts: dict[str, Any]
+                 ) -> tuple[np.ndarray, str]:
+        """The least total violation of the path constraints with the model equations
+        kept exact: the trajectory that shows where (and by how much) the constraints
+        cannot be met."""
+        rows = self._path_rows()
+        n = rows.stop - rows.start
+        e = ca.MX.sym("elastic", n)
+        g_path = self.g[rows.start:rows.stop]
+        others = [self.g[:rows.start], self.g[rows.stop:]]
+        g = ca.vertcat(*others, g_path + e, g_path - e)
+        lbg = np.concatenate([self.lbg[:rows.start], self.lbg[rows.stop:], self.lbg[rows],
+                              np.full(n, -np.inf)])
+        ubg = np.concatenate([self.ubg[:rows.start], self.ubg[rows.stop:], np.full(n, np.inf),
+                              self.ubg[rows]])
+        opts = {k: v for k, v in nlp_opts.items() if k != "iteration_callback"}
+        opts["ipopt"] = {**ipopt, "max_iter": ipopt.get("max_iter", 3000)}
+        solver = ca.nlpsol("elastic", "ipopt", {"x": ca.vertcat(self.nlp_w, e),
+                                                "f": ca.sum1(e), "g": g}, opts)
+        g0 = np.array(ca.Function("g", [self.nlp_w], [g_path])(w)).ravel()
+        e0 = np.maximum(np.maximum(self.lbg[rows] - g0, g0 - self.ubg[rows]), 0.0)
+        sol = solver(x0=np.concatenate([w, e0]), lbx=np.concatenate([self.lbw, np.zeros(n)]),
+                     ubx=np.concatenate([self.ubw, np.full(n, np.inf)]), lbg=lbg, ubg=ubg)
+        return np.array(sol["x"]).ravel()[:w.size], str(solver.stats()["return_status"])
+
+    def _result(self, w: np.ndarray, lam_g: np.ndarray, success: bool, status: str,
+                stats: dict[str, Any]) -> OptimalControlResult:
+        model = self.model
+        X_end, Q_end, Z_end, Ub, path = (np.array(v) for v in self.trajectory_function(w))
+        U = w[self._u_slice].reshape(self.n_u_nodes, self.nc).T
+        objective, smoothing = (float(v) for v in ca.Function(
+            "f", [self.nlp_w], [self.objective_expr, self.smoothing_expr])(w))
+        stats["smoothing_cost"] = smoothing
+        N = self.N
+        xd = np.hstack([(self.x_start[self.dyn] / self.x_nominal[self.dyn])[:, None],
+                        X_end.reshape(self.nd, N)])
+        xq = np.hstack([(self.x_start[self.quad] / self.x_nominal[self.quad])[:, None],
+                        Q_end.reshape(self.nq, N)])
+        z_end = Z_end.reshape(self.nz, N)
+        z = np.hstack([z_end[:, :1], z_end])  # at t0: the first interval's end (a guess)
+        uc = np.hstack([U[:, :1], Ub.reshape(self.nc, N)])
+        U = U * self.u_nominal[:, None]
+        sig0 = self.sig_c0[:, :1] if N else np.zeros((self.n_sig, 1))
+        sig = np.hstack([sig0, self._end_signals()])
+        values = np.array(self.f_observe.map(N + 1)(self.grid, xd, xq, z, uc, sig,
+                                                      self.p_values))
+        traj = {n: values[k] for k, n in enumerate(model.observable_names)}
+        for k, n in enumerate(model.parameter_names):
+            traj.setdefault(n, np.full(N + 1, self.p_values[k]))
+        controls = {c.name: U[i].copy() for i, c in enumerate(self.controls)}
+        g = np.array(ca.Function("g", [self.nlp_w], [self.g])(w)).ravel()
+        violations, active = self._classify(g, lam_g)
+        return OptimalControlResult(self.grid.copy(), objective, success, status, controls,
+                                    stats, violations, active, traj)
+
+    def _classify(self, g: np.ndarray, lam_g: np.ndarray
+                  ) -> tuple[list[Violation], dict[str, list[float]]]:
+        """Violated constraints (by name and time) and the times where path constraints
+        bind (non-zero multiplier)."""
+        violations: list[Violation] = []
+        active: dict[str, list[float]] = {}
+        start = 0
+        tol = 1e-6
+        for kind, idx, n in self.g_labels:
+            gs, lo, hi = g[start:start + n], self.lbg[start:start + n], \
+                self.ubg[start:start + n]
+            lam = lam_g[start:start + n]
+            bad = np.flatnonzero((gs < lo - tol) | (gs > hi + tol))
+            if kind == "path":
+                rows = idx % len(self.path_labels)
+                cols = idx // len(self.path_labels)
+                for b in bad:
+                    name, scale = self.path_labels[rows[b]], self.path_scale[rows[b]]
+                    violations.append(Violation(name, float(self.grid[cols[b] + 1]),
+                                                gs[b] * scale, lo[b] * scale, hi[b] * scale))
+                scale_l = np.max(np.abs(lam), initial=0.0)
+                for b in np.flatnonzero(np.abs(lam) > 1e-8 * max(scale_l, 1e-300)):
+                    active.setdefault(self.path_labels[rows[b]], []).append(
+                        float(self.grid[cols[b] + 1]))
+            elif kind == "dynamics":
+                if bad.size:
+                    worst = bad[np.argmax(np.abs(gs[bad]))]
+                    per_interval = max(n // max(self.N, 1), 1)
+                    k = min(worst // per_interval, self.N - 1)
+                    violations.append(Violation("model equations (collocation)",
+                                                float(self.grid[k + 1]), gs[worst], 0.0, 0.0))
+            else:
+                for b in bad:
+                    violations.append(Violation(kind, float(self.grid[b + 1]), gs[b], lo[b],
+                                                hi[b]))
+            start += n
+        violations.sort(key=lambda v: -v.amount / max(abs(v.upper), abs(v.lower), 1e-300)
+                        if np.isfinite(v.upper) or np.isfinite(v.lower) else -v.amount)
+        return violations, active
+
+
+def optimal_control(model: Model, t_grid: Sequence[float], *,
+                    controls: Sequence[str | Control], objective: Objective,
+                    constraints: Sequence[Constraint] = (),
+                    raise_on_failure: bool = True, **options: Any) -> OptimalControlResult:
+    """Solve an optimal-control problem of `model` on `t_grid` (see `OptimalControlProblem`
+    for the arguments).
+
+    Raises:
+        OptimalControlError: IPOPT did not converge or found the problem infeasible (unless
+            `raise_on_failure` is False); the message names the worst violated constraints
+            and their times, and the error's `result` holds the best iterate.
+    """
+    problem = OptimalControlProblem(model, t_grid, controls=controls, objective=objective,
+                                    constraints=constraints, **options)
+    result = problem.solve()
+    if not result.success and raise_on_failure:
+        worst = result.violations[:5]
+        detail = "; ".join(str(v) for v in worst) if worst else "no constraint violated " \
+            "at the best iterate (the solver stopped before optimality)"
+        raise OptimalControlError(
+            f"optimal_control of {model.name!r}: IPOPT returned {result.status} after "
+            f"{result.stats['iterations']} iterations. Worst violations at the best iterate: "
+            f"{detail}", result)
+    return result
