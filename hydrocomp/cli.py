@@ -25,6 +25,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                            "the thesis's Table 3 grid"),
     "describe": ("hydrocomp.components.catalog", "what a component declares: ports, "
                  "parameters (default, unit, range), inputs, outputs, variables; --list"),
+    "optimal-cycle": ("hydrocomp.library.optimal_cycle", "least input energy over the work "
+                      "cycle by optimal control of the circuit (the efficiency upper bound)"),
     "export-fmu": ("hydrocomp.fmu.cli", "export a model as an FMU"),
     "cross-check": ("hydrocomp.fmu.crosscheck", "compare a model with its FMU, signal by "
                     "signal; non-zero exit when a tolerance is exceeded"),

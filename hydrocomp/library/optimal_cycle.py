@@ -1,0 +1,281 @@
+"""The swing cycle's efficiency upper bound: the least input energy with which the circuit can
+follow the work cycle, independent of any controller.
+
+The open-loop swing circuit (`excavator.swing_plant`'s parts, the cycle's load torque, the
+energy accounts of `swing_circuit`) is optimized directly by `hydrocomp.optimal_control`:
+pump swash fraction (and, for the variable motor, motor swash fraction) on a control grid,
+minimizing the pump shaft energy E_in (a quadrature state of the DAE), subject to
+
+- **velocity control**: the motor speed within a band of the desired speed. The circuit has
+  no way to brake but the load torque and its own friction (one-way flow, no back pressure),
+  so the band's upper edge follows the fastest coast-down under the load torque alone, and
+  wherever the PID's own trajectory leaves the band the band is widened to include it: the
+  optimum tracks at every instant at least as well as the PID does (or within the band);
+- **position control**: the swing angle within a tolerance of the held target, widened in
+  the same way to contain the PID's trajectory (which approaches each new target from far
+  away): the optimum is at every instant at least as close to the target as the PID.
+
+So the PID + table trajectory is feasible for the same problem, and the optimum's E_in is a
+lower bound on it: `summary["pid"]` stands beside `summary["optimal"]`.
+
+CLI: ``hydrocomp optimal-cycle --control velocity --motor variable --out DIR`` writes
+``summary.json``, ``trajectories.csv`` and plots.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..model import Model
+from ..optimal_control import (
+    Control,
+    Final,
+    OptimalControlError,
+    OptimalControlProblem,
+    OptimalControlResult,
+)
+from ..optimal_control import Path as PathConstraint
+from ..simulate import SimulationResult
+from .excavator import (
+    ENERGY_TERMS,
+    RPM,
+    SwingCase,
+    SwingParameters,
+    WorkCycle,
+    _assemble,
+    _energy_accounts,
+    initial_conditions,
+    work_cycle,
+)
+from .swing_study import THESIS_TABLE11, run_case
+
+#: Half-width of the velocity tracking band [rad/s] (about 30 rpm, the PID's unsaturated
+#: RMS error in the README's Table 11).
+DEFAULT_BAND = 30 * RPM
+#: Half-width of the swing-angle band around the held target [rad].
+DEFAULT_ANGLE_TOLERANCE = math.radians(1.0)
+#: Smallest motor swash fraction commanded (the schedule's floor, `MotorDisplacementSchedule`).
+MOTOR_MIN_FRACTION = 0.05
+
+
+def open_loop_model(motor: str, cycle: WorkCycle, params: SwingParameters | None = None
+                    ) -> Model:
+    """The swing circuit without a controller, fed the cycle's load torque, with the energy
+    accounts as quadrature states. Inputs: ``pump.swash_fraction`` (and
+    ``motor.swash_fraction``)."""
+    s = _assemble(motor, params or SwingParameters(), f"swing_open_loop_{motor}",
+                  cycle.load_torque)
+    _energy_accounts(s)
+    return s.compile()
+
+
+def velocity_band(cycle: WorkCycle, grid: np.ndarray, band: float, inertia: float,
+                  pid: SimulationResult | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper motor-speed bounds [rad/s] on the grid: desired +- band, the upper
+    edge relaxed to the coast-down under the load torque alone (dw/dt = -T_load/J, which
+    friction only makes faster), and widened to contain the PID's trajectory."""
+    desired = cycle.speed(grid)
+    load = cycle.load_torque(grid)
+    lower = desired - band
+    upper = desired + band
+    for k in range(1, grid.size):
+        coast = upper[k - 1] - (grid[k] - grid[k - 1]) * max(load[k - 1], 0.0) / inertia
+        upper[k] = max(upper[k], coast)
+    if pid is not None:
+        w = np.interp(grid, pid.t, pid["inertia.w"])
+        lower, upper = np.minimum(lower, w), np.maximum(upper, w)
+    return lower, upper
+
+
+def angle_band(cycle: WorkCycle, grid: np.ndarray, tolerance: float,
+               pid: SimulationResult | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper swing-angle bounds [rad] on the grid: the held target +- tolerance,
+    widened to contain the PID's trajectory (which approaches each new target from afar)."""
+    target = cycle.angle(grid)
+    lower, upper = target - tolerance, target + tolerance
+    if pid is not None:
+        phi = np.interp(grid, pid.t, pid["swing_angle.angle"])
+        lower, upper = np.minimum(lower, phi), np.maximum(upper, phi)
+    return lower, upper
+
+
+def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 0.1,
+                degree: int = 3, band: float = DEFAULT_BAND,
+                angle_tolerance: float = DEFAULT_ANGLE_TOLERANCE,
+                cycle: WorkCycle | None = None, t_end: float | None = None,
+                method: str = "collocation", solver_options: dict[str, Any] | None = None,
+                pid: SimulationResult | None = None,
+                ) -> tuple[OptimalControlResult, SimulationResult, OptimalControlProblem]:
+    """The least-E_in trajectory of one case on a `dt` [s] grid over the cycle (or its first
+    `t_end` seconds). Returns the optimum, the PID + table simulation it is compared with
+    (and warm-started from) and the problem."""
+    cycle = cycle or work_cycle()
+    case = SwingCase(control, motor, cycle=cycle)
+    if pid is None:
+        _, pid = run_case(case)
+    horizon = cycle.duration if t_end is None else float(t_end)
+    n = int(round(horizon / dt))
+    if n < 1 or abs(n * dt - horizon) > 1e-9 * horizon:
+        raise ValueError(f"optimal cycle: dt = {dt} s does not divide the horizon "
+                         f"{horizon} s")
+    grid = np.linspace(0.0, horizon, n + 1)
+    params = case.params
+    model = open_loop_model(motor, cycle, params)
+    controls = [Control("pump.swash_fraction", 0.0, 1.0)]
+    if motor == "variable":
+        controls.append(Control("motor.swash_fraction", MOTOR_MIN_FRACTION, 1.0))
+    if control == "velocity":
+        lower, upper = velocity_band(cycle, grid, band, params.inertia, pid)
+        constraints = [PathConstraint("inertia.w", lower=lower, upper=upper)]
+    elif control == "position":
+        lower, upper = angle_band(cycle, grid, angle_tolerance, pid)
+        constraints = [PathConstraint("swing_angle.angle", lower=lower, upper=upper)]
+    else:
+        raise ValueError(f"control must be 'velocity' or 'position', got {control!r}")
+    options = {"expand": True, **(solver_options or {})}
+    problem = OptimalControlProblem(
+        model, grid, controls=controls, objective=Final("energy.pump_shaft"),
+        constraints=constraints, initial=initial_conditions(params), degree=degree,
+        method=method, warm_start=pid, solver_options=options)
+    return problem.solve(), pid, problem
+
+
+def _energies(get) -> dict[str, float]:
+    e_in, e_out = get("energy.pump_shaft"), get("energy.motor_shaft")
+    return {"E_in_J": e_in, "E_out_J": e_out, "E_load_J": get("energy.load"),
+            "cumulative_efficiency": e_out / e_in if e_in > 0 else float("nan"),
+            "losses_J": {k: get(f"energy.{k}") for k in ENERGY_TERMS if k.endswith("_loss")}}
+
+
+def summarize(control: str, motor: str, opt: OptimalControlResult, pid: SimulationResult,
+              dt: float, degree: int) -> dict[str, Any]:
+    """Energies and tracking of the optimum beside the PID + table simulation."""
+    horizon = float(opt.t[-1])
+    cut = pid.t <= horizon + 1e-9
+
+    def pid_at_end(name: str) -> float:
+        return float(np.interp(horizon, pid.t, pid[name]))
+
+    desired_name = "inertia.w" if control == "velocity" else "swing_angle.angle"
+    factor, unit = (30 / math.pi, "rpm") if control == "velocity" else (180 / math.pi, "deg")
+    desired = np.interp(opt.t, pid.t, pid["desired.y"])
+    opt_error = (desired - opt[desired_name]) * factor
+    pid_error = (pid["desired.y"][cut] - pid[desired_name][cut]) * factor
+    optimal = {**_energies(opt.final),
+               "rms_tracking_error": float(np.sqrt(np.mean(opt_error**2))),
+               "max_abs_tracking_error": float(np.max(np.abs(opt_error))),
+               "peak_pressure_Pa": float(np.max(opt["hose.p"]))}
+    pid_summary = {**_energies(pid_at_end),
+                   "rms_tracking_error": float(np.sqrt(np.mean(pid_error**2))),
+                   "max_abs_tracking_error": float(np.max(np.abs(pid_error))),
+                   "peak_pressure_Pa": float(np.max(pid["hose.p"][cut]))}
+    return {
+        "control": control, "motor": motor, "horizon_s": horizon, "control_grid_s": dt,
+        "collocation_degree": degree, "tracking_unit": unit,
+        "optimal": optimal, "pid": pid_summary,
+        "thesis_table11_efficiency": THESIS_TABLE11[(control, motor)] / 100,
+        "input_energy_saved_vs_pid_J": pid_summary["E_in_J"] - optimal["E_in_J"],
+        "solver": {k: v for k, v in opt.stats.items() if not isinstance(v, dict)},
+        "success": opt.success,
+    }
+
+
+def write_outputs(summary: dict[str, Any], opt: OptimalControlResult, pid: SimulationResult,
+                  out_dir: Path) -> None:
+    """summary.json, trajectories.csv (optimum and PID on the control grid) and a plot."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    names = ["inertia.w", "swing_angle.angle", "hose.p", "pump.swash_fraction",
+             "motor.swash_fraction", "energy.pump_shaft", "energy.motor_shaft"]
+    names = [n for n in names if n in opt]
+    with (out_dir / "trajectories.csv").open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["time", "desired"] + [f"optimal.{n}" for n in names]
+                        + [f"pid.{n}" for n in names if n in pid])
+        columns = [opt.t, np.interp(opt.t, pid.t, pid["desired.y"])]
+        columns += [opt[n] for n in names]
+        columns += [np.interp(opt.t, pid.t, pid[n]) for n in names if n in pid]
+        writer.writerows(np.vstack(columns).T.tolist())
+    plot(summary, opt, pid, out_dir)
+
+
+def plot(summary: dict[str, Any], opt: OptimalControlResult, pid: SimulationResult,
+         out_dir: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    control, motor = summary["control"], summary["motor"]
+    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9))
+    cut = pid.t <= opt.t[-1] + 1e-9
+    if control == "velocity":
+        k, name, label = 30 / math.pi, "inertia.w", "motor speed [rpm]"
+    else:
+        k, name, label = 180 / math.pi, "swing_angle.angle", "swing angle [deg]"
+    axes[0].plot(pid.t[cut], pid["desired.y"][cut] * k, "k--", lw=0.8, label="desired")
+    axes[0].plot(pid.t[cut], pid[name][cut] * k, label="PID + table")
+    axes[0].plot(opt.t, opt[name] * k, label="optimal")
+    axes[0].set_ylabel(label)
+    axes[1].plot(pid.t[cut], pid["hose.p"][cut] / 1e6)
+    axes[1].plot(opt.t, opt["hose.p"] / 1e6)
+    axes[1].set_ylabel("hose pressure [MPa]")
+    axes[2].plot(pid.t[cut], pid["pump.swash_fraction"][cut], label="pump, PID")
+    axes[2].plot(opt.t, opt["pump.swash_fraction"], label="pump, optimal")
+    if motor == "variable":
+        axes[2].plot(pid.t[cut], pid["motor.swash_fraction"][cut], label="motor, table")
+        axes[2].plot(opt.t, opt["motor.swash_fraction"], label="motor, optimal")
+    axes[2].set_ylabel("swash fraction [1]")
+    axes[3].plot(pid.t[cut], pid["energy.pump_shaft"][cut] / 1e3, label="E_in, PID")
+    axes[3].plot(opt.t, opt["energy.pump_shaft"] / 1e3, label="E_in, optimal")
+    axes[3].set_ylabel("input energy [kJ]")
+    axes[3].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="best", fontsize=7)
+    fig.suptitle(f"least input energy, {control} control, {motor} motor")
+    fig.tight_layout()
+    fig.savefig(out_dir / f"optimal_{control}_{motor}.png", dpi=110)
+    plt.close(fig)
+
+
+# ------------------------------------------------------------------------------ CLI hooks
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--control", choices=["velocity", "position"], default="velocity")
+    parser.add_argument("--motor", choices=["fixed", "variable"], default="fixed")
+    parser.add_argument("--dt", type=float, default=0.1, help="control grid [s]")
+    parser.add_argument("--degree", type=int, default=3, help="Radau points per interval")
+    parser.add_argument("--band-rpm", type=float, default=DEFAULT_BAND / RPM,
+                        help="half-width of the speed tracking band [rpm]")
+    parser.add_argument("--t-end", type=float, default=None,
+                        help="optimize only the first T seconds of the cycle")
+    parser.add_argument("--out", type=Path, default=Path("out/optimal_cycle"))
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        opt, pid, _ = solve_cycle(args.control, args.motor, dt=args.dt, degree=args.degree,
+                                  band=args.band_rpm * RPM, t_end=args.t_end)
+    except OptimalControlError as err:
+        print(err)
+        return 1
+    summary = summarize(args.control, args.motor, opt, pid, args.dt, args.degree)
+    write_outputs(summary, opt, pid, args.out)
+    flat = {"E_in_optimal_J": summary["optimal"]["E_in_J"],
+            "E_in_pid_J": summary["pid"]["E_in_J"],
+            "efficiency_optimal": summary["optimal"]["cumulative_efficiency"],
+            "efficiency_pid": summary["pid"]["cumulative_efficiency"],
+            "efficiency_thesis": summary["thesis_table11_efficiency"],
+            "ipopt_iterations": summary["solver"]["iterations"],
+            "solve_time_s": summary["solver"]["solve_time_s"]}
+    print(json.dumps(flat, indent=2))
+    print(f"wrote {args.out}")
+    return 0 if opt.success else 1

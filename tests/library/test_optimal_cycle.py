@@ -1,0 +1,93 @@
+"""The swing cycle's least-input-energy trajectory against the PID + table simulation on the
+same tracking band (`hydrocomp.library.optimal_cycle`)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hydrocomp.cli import main
+from hydrocomp.library.excavator import ENERGY_TERMS, RPM, SwingParameters, work_cycle
+from hydrocomp.library.optimal_cycle import DEFAULT_BAND, solve_cycle, velocity_band
+
+
+def energy_balance_residual(opt) -> float:
+    """E_in - (work on the load + losses + stored compression and kinetic energy), relative
+    to E_in, from the optimum's own quadratures (the README's energy account)."""
+    losses = sum(opt.final(f"energy.{k}") for k in ENERGY_TERMS if k.endswith("_loss"))
+    J = SwingParameters().inertia
+    kinetic = 0.5 * J * (opt["inertia.w"][-1] ** 2 - opt["inertia.w"][0] ** 2)
+    e_in = opt.final("energy.pump_shaft")
+    stored = opt.final("energy.hose_stored") + kinetic
+    return (e_in - opt.final("energy.load") - losses - stored) / e_in
+
+
+@pytest.fixture(scope="module")
+def window():
+    """The first 20 s of the cycle (dig at 200 rpm, then the ramp to 1800 rpm), velocity
+    control, fixed motor, 0.1 s grid."""
+    return solve_cycle("velocity", "fixed", t_end=20.0)
+
+
+def test_optimum_needs_no_more_input_energy_than_the_pid_on_the_same_band(window):
+    opt, pid, problem = window
+    assert opt.success
+    e_pid = float(np.interp(20.0, pid.t, pid["energy.pump_shaft"]))
+    assert opt.final("energy.pump_shaft") <= e_pid
+    # Inside the band at every grid point (IPOPT's tolerance, scaled by 100 rad/s).
+    lower, upper = velocity_band(work_cycle(), opt.t, DEFAULT_BAND, SwingParameters().inertia,
+                                 pid)
+    w = opt["inertia.w"]
+    assert np.all(w[1:] >= lower[1:] - 1e-5) and np.all(w[1:] <= upper[1:] + 1e-5)
+    assert np.all((opt.controls["pump.swash_fraction"] >= -1e-8)
+                  & (opt.controls["pump.swash_fraction"] <= 1 + 1e-8))
+
+
+def test_optimum_conserves_energy(window):
+    # The quadratures of the collocated trajectory close the energy account as the
+    # simulation's do (tests/library/test_swing.py), to the transcription's accuracy.
+    opt, _, _ = window
+    assert abs(energy_balance_residual(opt)) < 1e-3
+
+
+def test_band_upper_edge_follows_the_coast_down():
+    # With the pump at zero, the load torque alone decelerates J: dw/dt = -T_load / J.
+    cycle = work_cycle()
+    grid = np.linspace(28.0, 32.0, 41)  # 1800 -> 200 rpm ramp, 60 N m load
+    lower, upper = velocity_band(cycle, grid, 30 * RPM, 7.2579)
+    assert upper[-1] == pytest.approx(cycle.speed(28.0) + 30 * RPM - 4.0 * 60 / 7.2579,
+                                      rel=1e-9)
+    np.testing.assert_allclose(lower, cycle.speed(grid) - 30 * RPM)
+
+
+def test_cli_writes_summary_and_trajectories(tmp_path):
+    out = tmp_path / "opt"
+    code = main(["optimal-cycle", "--control", "velocity", "--motor", "variable",
+                 "--t-end", "3", "--out", str(out)])
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["optimal"]["E_in_J"] <= summary["pid"]["E_in_J"]
+    assert summary["solver"]["n_intervals"] == 30
+    header = (out / "trajectories.csv").read_text().splitlines()[0]
+    assert "optimal.motor.swash_fraction" in header
+    assert (out / "optimal_velocity_variable.png").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("motor", ["fixed", "variable"])
+def test_whole_cycle_bound_is_below_the_pid(motor):
+    opt, pid, _ = solve_cycle("velocity", motor)
+    assert opt.success
+    assert opt.final("energy.pump_shaft") <= pid.final("energy.pump_shaft")
+    assert abs(energy_balance_residual(opt)) < 1e-3
+
+
+@pytest.mark.slow
+def test_grid_refinement_moves_the_optimum_by_less_than_half_a_percent():
+    coarse, pid, _ = solve_cycle("velocity", "fixed", t_end=40.0, dt=0.1)
+    fine, _, _ = solve_cycle("velocity", "fixed", t_end=40.0, dt=0.05, pid=pid)
+    change = fine.final("energy.pump_shaft") / coarse.final("energy.pump_shaft") - 1
+    assert math.fabs(change) < 5e-3
