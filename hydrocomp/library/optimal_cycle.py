@@ -11,9 +11,9 @@ minimizing the pump shaft energy E_in (a quadrature state of the DAE), subject t
   so the band's upper edge follows the fastest coast-down under the load torque alone, and
   wherever the PID's own trajectory leaves the band the band is widened to include it: the
   optimum tracks at every instant at least as well as the PID does (or within the band);
-- **position control**: the swing angle within a tolerance of the held target, widened in
-  the same way to contain the PID's trajectory (which approaches each new target from far
-  away): the optimum is at every instant at least as close to the target as the PID.
+- **position control**: the swing angle within a tolerance of the target (held, or the
+  desired speed integrated through the gear), widened in the same way to contain the PID's
+  trajectory: the optimum is at every instant at least as close to the target as the PID.
 
 So the PID + table trajectory is feasible for the same problem, and the optimum's E_in is a
 lower bound on it: `summary["pid"]` stands beside `summary["optimal"]`.
@@ -95,10 +95,12 @@ def velocity_band(cycle: WorkCycle, grid: np.ndarray, band: float, inertia: floa
 
 
 def angle_band(cycle: WorkCycle, grid: np.ndarray, tolerance: float,
-               pid: SimulationResult | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper swing-angle bounds [rad] on the grid: the held target +- tolerance,
-    widened to contain the PID's trajectory (which approaches each new target from afar)."""
-    target = cycle.angle(grid)
+               pid: SimulationResult | None = None, gear_ratio: float = 166.0
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper swing-angle bounds [rad] on the grid: the target (held, or the
+    integral of the desired speed through the `gear_ratio`) +- tolerance, widened to contain
+    the PID's trajectory."""
+    target = cycle.target_angle(grid, gear_ratio)
     lower, upper = target - tolerance, target + tolerance
     if pid is not None:
         phi = np.interp(grid, pid.t, pid["swing_angle.angle"])
@@ -135,7 +137,7 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
         lower, upper = velocity_band(cycle, grid, band, params.inertia, pid)
         constraints = [PathConstraint("inertia.w", lower=lower, upper=upper)]
     elif control == "position":
-        lower, upper = angle_band(cycle, grid, angle_tolerance, pid)
+        lower, upper = angle_band(cycle, grid, angle_tolerance, pid, params.gear_ratio)
         constraints = [PathConstraint("swing_angle.angle", lower=lower, upper=upper)]
     else:
         raise ValueError(f"control must be 'velocity' or 'position', got {control!r}")

@@ -55,8 +55,8 @@ def test_optimum_conserves_energy(window):
 
 def test_band_upper_edge_follows_the_coast_down():
     # With the pump at zero, the load torque alone decelerates J: dw/dt = -T_load / J.
-    cycle = work_cycle()
-    grid = np.linspace(28.0, 32.0, 41)  # 1800 -> 200 rpm ramp, 60 N m load
+    cycle = work_cycle("held_targets")
+    grid = np.linspace(28.0, 32.0, 41)  # its 1800 -> 200 rpm ramp under 60 N m of load
     lower, upper = velocity_band(cycle, grid, 30 * RPM, 7.2579)
     assert upper[-1] == pytest.approx(cycle.speed(28.0) + 30 * RPM - 4.0 * 60 / 7.2579,
                                       rel=1e-9)
