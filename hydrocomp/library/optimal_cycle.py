@@ -28,6 +28,7 @@ import argparse
 import csv
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -178,8 +179,17 @@ def summarize(control: str, motor: str, opt: OptimalControlResult, pid: Simulati
                    "rms_tracking_error": float(np.sqrt(np.mean(pid_error**2))),
                    "max_abs_tracking_error": float(np.max(np.abs(pid_error))),
                    "peak_pressure_Pa": float(np.max(pid["hose.p"][cut]))}
+    bound_holds = optimal["E_in_J"] <= pid_summary["E_in_J"]
+    if not bound_holds:
+        # The PID trajectory is feasible for the same band: IPOPT stopped at a local
+        # optimum (or the transcription differs from the simulation by more than the gap).
+        warnings.warn(f"optimal cycle ({control}, {motor}): the optimum's E_in "
+                      f"{optimal['E_in_J'] / 1e3:.1f} kJ exceeds the PID's "
+                      f"{pid_summary['E_in_J'] / 1e3:.1f} kJ on the same band; it is a local "
+                      f"optimum, not a bound", stacklevel=2)
     return {
         "control": control, "motor": motor, "horizon_s": horizon, "control_grid_s": dt,
+        "bound_holds": bound_holds,
         "collocation_degree": degree, "tracking_unit": unit,
         "optimal": optimal, "pid": pid_summary,
         "thesis_table11_efficiency": THESIS_TABLE11[(control, motor)] / 100,
@@ -280,4 +290,4 @@ def run(args: argparse.Namespace) -> int:
             "solve_time_s": summary["solver"]["solve_time_s"]}
     print(json.dumps(flat, indent=2))
     print(f"wrote {args.out}")
-    return 0 if opt.success else 1
+    return 0 if opt.success and summary["bound_holds"] else 1
