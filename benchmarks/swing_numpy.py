@@ -83,10 +83,13 @@ class SwingVelocityFixed:
         torque_motor = D_m * P - Lt * xs * D_m * Ps * REG.speed_direction(w)
         # Line: leakage and relief valve to the tank at 0 Pa, make-up check valve from it,
         # compressible hose.
+        # (ReliefValve's law: the tail flows with the pressure drop, lines.py.)
         cracking, rated, override, width = self.relief
-        q_relief = rated / override * smooth_ramp(P - cracking, width)
+        q_relief = rated / override * smooth_ramp(P - cracking, width) \
+            * P / math.hypot(P, width / 10)
         cracking, rated, override, width = self.makeup
-        q_makeup = rated / override * smooth_ramp(-P - cracking, width)
+        q_makeup = rated / override * smooth_ramp(-P - cracking, width) \
+            * -P / math.hypot(P, width / 10)
         beta = effective_bulk_modulus(P, self.K0, self.m, self.beta_c)
         P_dot = beta / self.V * (q_pump - q_motor - self.K_leak * P - q_relief + q_makeup)
         load = float(self.cycle.load_torque(t))

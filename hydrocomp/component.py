@@ -187,6 +187,9 @@ class TimeTable:
             )
         if np.any(np.diff(times) < 0):
             raise ValueError("time table times must be non-decreasing")
+        if not (np.all(np.isfinite(times)) and np.all(np.isfinite(values))):
+            raise ValueError(f"time table times [s] and values must be finite, got times "
+                             f"{times.tolist()} and values {values.tolist()}")
         if self.interpolation not in ("linear", "hold"):
             raise ValueError(
                 f"time table interpolation must be 'linear' or 'hold', got "

@@ -456,6 +456,13 @@ def write_sources(model: Any, directory: str | os.PathLike[str], fmi_version: st
         raise FmuExportError(f"tolerance must lie in [1e-12, 1], got {tolerance!r}")
     if not (math.isfinite(max_step) and max_step >= 0.0):
         raise FmuExportError(f"max_step must be finite and >= 0, got {max_step!r}")
+    if not math.isfinite(start_time):
+        raise FmuExportError(f"start_time [s] must be finite, got {start_time!r}")
+    if stop_time is not None and not (math.isfinite(stop_time) and stop_time > start_time):
+        raise FmuExportError(f"stop_time [s] must be finite and after start_time = "
+                             f"{start_time:g} s, got {stop_time!r}")
+    if step_size is not None and not (math.isfinite(step_size) and step_size > 0):
+        raise FmuExportError(f"step_size [s] must be finite and > 0, got {step_size!r}")
     directory = Path(directory)
     identifier = _identifier(model_identifier or model.name)
     eq = _equations(model)

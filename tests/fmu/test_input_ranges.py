@@ -52,3 +52,19 @@ def test_unit_definitions_are_in_si_base_units(swing, export_cache):
     assert units["N.m"].attrib == {"kg": "1", "m": "2", "s": "-2"}
     assert units["m3/s"].attrib == {"m": "3", "s": "-1"}
     assert units["rad/s"].attrib == {"s": "-1", "rad": "1"}
+
+
+@pytest.mark.parametrize("option, value, words", [
+    ("stop_time", -5.0, ["stop_time [s]", "after start_time = 0 s", "-5"]),
+    ("stop_time", math.inf, ["stop_time [s]", "inf"]),
+    ("step_size", 0.0, ["step_size [s]", "> 0", "0"]),
+])
+def test_export_refuses_a_bad_default_experiment(oscillator, tmp_path, option, value, words):
+    from hydrocomp.fmu import export_fmu
+    from hydrocomp.fmu.codegen import FmuExportError
+
+    with pytest.raises(FmuExportError) as info:
+        export_fmu(oscillator, tmp_path / "x.fmu", compile=False, **{option: value})
+    for word in words:
+        assert word in str(info.value)
+    assert list(tmp_path.iterdir()) == []

@@ -120,3 +120,8 @@ def test_one_input_driven_by_two_outputs_in_separate_calls_names_the_input():
     message = str(info.value)
     for text in ("signal input pid.measurement", "tach.w", "bias.y"):
         assert text in message, message
+
+
+def test_a_time_table_with_a_non_finite_entry_is_refused():
+    with pytest.raises(ValueError, match=r"time table times \[s\] and values must be finite"):
+        TimeTable([0.0, 1.0], [0.5, math.inf])
