@@ -30,6 +30,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "export-fmu": ("hydrocomp.fmu.cli", "export a model as an FMU"),
     "cross-check": ("hydrocomp.fmu.crosscheck", "compare a model with its FMU, signal by "
                     "signal; non-zero exit when a tolerance is exceeded"),
+    "sweep": ("hydrocomp.studies.cli", "run a design study (parameter sweep, Monte Carlo) "
+              "from a TOML file, serially, on a process pool or on Dask"),
     "robust": ("hydrocomp.library.robust_study", "robust control: uncertainty weights, H-infinity "
                "synthesis, mu analysis, the robust controller in the work cycle"),
 }

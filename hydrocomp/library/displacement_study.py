@@ -34,6 +34,7 @@ from ..design.transmission import (
     OptimalDisplacement,
     sweep_displacement,
 )
+from ..studies import Factor, Outcome, Study, grid, progress_settings, run_study
 
 #: Two swash fractions count as equal when they differ by less than this: Table 3 is printed
 #: to four digits.
@@ -195,11 +196,19 @@ def temperature_sweep(optimizer: DisplacementOptimizer,
                       ) -> dict[float, DisplacementTable]:
     """The optimal table on the Table 3 grid at each oil temperature [deg C], with the
     viscosity of 10W oil (`MINERAL_OIL_10W`, ASTM D341 / Walther)."""
-    tables = {}
-    for t in temperatures_c:
-        mu = float(MINERAL_OIL_10W.viscosity(celsius(t)))
-        tables[float(t)] = optimizer.table(TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES, viscosity=mu)
-    return tables
+    design = grid(Factor("temperature_C", tuple(float(t) for t in temperatures_c),
+                         unit="degC"))
+    result = run_study(Study("displacement table over temperature", design, _table_at,
+                             context=optimizer, result_units={"viscosity_Pa_s": "Pa.s"}))
+    if len(result.failed):
+        raise RuntimeError(f"temperature sweep: {result.failed['error'].tolist()}")
+    return {float(t): result.data[k] for k, t in enumerate(design.points["temperature_C"])}
+
+
+def _table_at(optimizer: DisplacementOptimizer, point: dict[str, float]) -> Outcome:
+    mu = float(MINERAL_OIL_10W.viscosity(celsius(point["temperature_C"])))
+    table = optimizer.table(TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES, viscosity=mu)
+    return Outcome({"viscosity_Pa_s": mu}, data=table)
 
 
 def _temperature_summary(optimizer: DisplacementOptimizer,
@@ -375,13 +384,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--no-temperature-sweep", action="store_true",
                         help="skip the 5-90 C temperature sweep")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``hydrocomp displacement-table``."""
-    summary = run_displacement_table(
-        args.out, figures=not args.no_figures,
-        temperatures_c=() if args.no_temperature_sweep else SWEEP_TEMPERATURES_C)
+    with progress_settings(quiet=args.quiet):
+        summary = run_displacement_table(
+            args.out, figures=not args.no_figures,
+            temperatures_c=() if args.no_temperature_sweep else SWEEP_TEMPERATURES_C)
     nlp, sweep = summary["nlp_vs_table3"], summary["sweep_1_140_vs_table3"]
     print(f"optimal displacement table written to {args.out}")
     print(f"  NLP: {summary['points']} points in {summary['solve_time_s']:.3f} s, "

@@ -58,6 +58,7 @@ from ..design.robust.uncertainty import (
     shift_integrators,
 )
 from ..simulate import SimulationResult
+from ..studies.progress import Progress, progress_settings
 from .excavator import (
     SwingCase,
     swing_circuit,
@@ -284,14 +285,19 @@ def cycle_comparison(designs: dict[str, RobustDesign], motor: str = "variable",
     600 rpm, fast at 1400 rpm, same phases, ramps and load torques)."""
     cycle = work_cycle().rescaled_speed(*ROBUST_SPEED_RANGE)
     case = SwingCase("velocity", motor, cycle=cycle)
+    robust_keys = [k for k in ("velocity_additive", "velocity_multiplicative") if k in designs]
+    progress = Progress(1 + 2 * len(robust_keys), "robust: work cycles", unit="run")
     pid_summary, pid_res = run_case(case)
+    progress.update()
     summaries: dict[str, Any] = {"PID": pid_summary}
     results: dict[str, Any] = {"PID": pid_res}
-    for key in ("velocity_additive", "velocity_multiplicative"):
-        if key in designs:
-            summaries[key], results[key] = run_robust_cycle(designs[key], case)
-            summaries[f"{key}_no_anti_windup"], results[f"{key}_no_anti_windup"] = (
-                run_robust_cycle(designs[key], case, anti_windup=False))
+    for key in robust_keys:
+        summaries[key], results[key] = run_robust_cycle(designs[key], case)
+        progress.update()
+        summaries[f"{key}_no_anti_windup"], results[f"{key}_no_anti_windup"] = (
+            run_robust_cycle(designs[key], case, anti_windup=False))
+        progress.update()
+    progress.close()
     for key, res in results.items():
         summaries[key].update(cycle_figures(res))
     return summaries, results
@@ -407,12 +413,17 @@ def design_all(operating_range: OperatingRange | None = None, units: str = "si",
     """The four designs on one operating range, in SI or the thesis's units."""
     unit_table = SI_UNITS if units == "si" else THESIS_UNITS
     designs = {}
+    progress = Progress(len(OBJECTIVES) * (1 + len(UNCERTAINTIES)),
+                        "robust: plant sets and designs", unit="step")
     for objective in OBJECTIVES:
         plants = perturbed_plants(objective, "variable", operating_range,
                                   output_unit=unit_table[objective])
+        progress.update()
         for uncertainty in UNCERTAINTIES:
             d = design_case(objective, uncertainty, plants, omega)
             designs[d.name] = d
+            progress.update()
+    progress.close()
     return designs
 
 
@@ -494,10 +505,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "units (rpm, deg); the control weight acts per unit of error")
     parser.add_argument("--no-cycle", action="store_true",
                         help="skip the work-cycle simulation")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
 
 
 def run(args: argparse.Namespace) -> int:
-    summary = run_robust_study(args.out, units=args.units, simulate_cycle=not args.no_cycle)
+    with progress_settings(quiet=args.quiet):
+        summary = run_robust_study(args.out, units=args.units,
+                                   simulate_cycle=not args.no_cycle)
     print(format_summary(summary))
     print(f"wrote {args.out}")
     return 0

@@ -21,6 +21,7 @@ from ..component import Component
 from ..components.efficiency import DEFAULT_REGULARIZATION, RAW_ZERO_SWASH
 from ..errors import SimulationError
 from ..simulate import SimulationResult, simulate
+from ..studies.progress import Progress
 from .excavator import (
     ENERGY_TERMS,
     SwingCase,
@@ -202,6 +203,7 @@ def run_all(out_dir: Path, drag_settings: tuple[str, ...] = tuple(DRAG_SETTINGS)
     thesis. Plots (per case, and fixed against variable per control mode as in the thesis's
     Figs 32-33 and 36-43) and trajectories are written for the default setting."""
     report: dict[str, Any] = {"settings": {}}
+    progress = Progress(4 * len(drag_settings), "demo: work-cycle cases", unit="case")
     for setting in drag_settings:
         params = SwingParameters(regularization=DRAG_SETTINGS[setting])
         cases: dict[str, Any] = {}
@@ -212,6 +214,7 @@ def run_all(out_dir: Path, drag_settings: tuple[str, ...] = tuple(DRAG_SETTINGS)
                 summary, results[motor] = run_case(SwingCase(control, motor, params=params),
                                                    folder)
                 cases[f"{control}_{motor}"] = summary
+                progress.update()
             if setting == "default":
                 out_dir.mkdir(parents=True, exist_ok=True)
                 plot_comparison(control, results, out_dir)
@@ -222,6 +225,7 @@ def run_all(out_dir: Path, drag_settings: tuple[str, ...] = tuple(DRAG_SETTINGS)
             "velocity_output_energy_difference_J":
                 cases["velocity_fixed"]["E_out_J"] - cases["velocity_variable"]["E_out_J"],
         }
+    progress.close()
     report["thesis"] = {"table11_percent": {f"{c}_{m}": v for (c, m), v in
                                             THESIS_TABLE11.items()},
                         "table10_input_saving_J": THESIS_TABLE10_SAVING,

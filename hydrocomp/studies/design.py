@@ -12,7 +12,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -112,6 +112,13 @@ class Design:
     @property
     def units(self) -> dict[str, str]:
         return {f.name: f.unit for f in self.factors}
+
+    def with_units(self, units: Mapping[str, str]) -> Design:
+        """The same design with the units of the named factors set (others unchanged)."""
+        factors = tuple(replace(f, unit=units.get(f.name, f.unit)) for f in self.factors)
+        points = self.points.copy()
+        points.attrs["units"] = {f.name: f.unit for f in factors}
+        return replace(self, factors=factors, points=points)
 
     def rows(self) -> list[dict[str, Any]]:
         """The points as dicts of plain Python values, in order."""

@@ -69,7 +69,9 @@ class Study:
         design: the points.
         evaluate: ``evaluate(context, point) -> Mapping[str, scalar] | Outcome``; an
             exception marks the point failed, with the message in its row.
-        setup: ``setup() -> context``, run once per worker process (None: context None).
+        setup: ``setup() -> context``, run once per worker process.
+        context: without `setup`, the context itself (sent with every task to other
+            processes; for objects that exist only here, use the `SerialExecutor`).
         result_units: unit of each result column (kept in the table's metadata).
         description: free text for ``study.json``.
     """
@@ -78,6 +80,7 @@ class Study:
     design: Design
     evaluate: Callable[[Any, dict[str, Any]], Mapping[str, Any] | Outcome]
     setup: Callable[[], Any] | None = None
+    context: Any = None
     result_units: dict[str, str] = field(default_factory=dict)
     description: str = ""
 
@@ -102,15 +105,17 @@ def _setup_key(setup: Callable[[], Any] | None) -> str:
             import cloudpickle
 
             blob = cloudpickle.dumps(setup)
-        except Exception:
-            blob = repr(setup).encode()
+        except Exception as err:
+            raise TypeError(f"the study's setup {setup!r} cannot be pickled ({err}); give a "
+                            f"module-level function (or a functools.partial of one), or pass "
+                            f"the object as Study(context=...)") from None
     return hashlib.sha1(blob).hexdigest()
 
 
-def _context(setup: Callable[[], Any] | None, key: str) -> tuple[Any, float]:
+def _context(setup: Callable[[], Any], key: str) -> tuple[Any, float]:
     if key not in _CONTEXTS:
         start = time.perf_counter()
-        _CONTEXTS[key] = setup() if setup is not None else None
+        _CONTEXTS[key] = setup()
         return _CONTEXTS[key], time.perf_counter() - start
     return _CONTEXTS[key], 0.0
 
@@ -130,14 +135,17 @@ def _plain(value: Any) -> Any:
 def run_point(task: tuple) -> dict[str, Any]:
     """Evaluate one point (this runs in the worker): returns its record, with an error
     message instead of values when setup or evaluate raised."""
-    setup, key, evaluate, index, point = task
+    setup, key, given, evaluate, index, point = task
     start = time.perf_counter()
     record: dict[str, Any] = {"point": index, "factors": point, "values": {},
                               "status": "ok", "error": None, "setup_seconds": 0.0,
                               "worker": _worker_name()}
     trajectory = data = None
     try:
-        context, record["setup_seconds"] = _context(setup, key)
+        if setup is None:
+            context = given
+        else:
+            context, record["setup_seconds"] = _context(setup, key)
         out = evaluate(context, dict(point))
         if isinstance(out, Outcome):
             trajectory, data, out = out.trajectory, out.data, out.values
@@ -326,7 +334,7 @@ def run_study(study: Study, executor: Executor | None = None, *,
         journal = path.open("a" if resume else "w")
     todo = [k for k in range(len(points)) if k not in records]
     key = _setup_key(study.setup)
-    tasks = [(study.setup, key, study.evaluate, k, points[k]) for k in todo]
+    tasks = [(study.setup, key, study.context, study.evaluate, k, points[k]) for k in todo]
     data: dict[int, Any] = {}
     computed: list[int] = []
     wall = time.perf_counter()
