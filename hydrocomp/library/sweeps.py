@@ -69,8 +69,8 @@ def swing_overrides(point: dict[str, Any], leakage_default: float) -> dict[str, 
 
 
 def swing_evaluate(models: CompiledModels, point: dict[str, Any], *,
-                   duration: float | None = None, rtol: float = 1e-6,
-                   atol: float = 1e-6) -> dict[str, Any]:
+                   duration: float | None = None, rtol: float = 1e-7,
+                   atol: float = 1e-7) -> dict[str, Any]:
     """One work cycle at `point` (factors of `SWING_FACTORS`; missing ones at their
     default); returns the scalars of `summarize`. A failed integration raises, so the point
     is recorded as failed with the solver's message."""
@@ -86,8 +86,8 @@ def swing_evaluate(models: CompiledModels, point: dict[str, Any], *,
     return {k: v for k, v in summary.items() if k in SWING_RESULTS}
 
 
-def swing_sweep(design: Design, *, duration: float | None = None, rtol: float = 1e-6,
-                atol: float = 1e-6, name: str = "swing_sweep") -> Study:
+def swing_sweep(design: Design, *, duration: float | None = None, rtol: float = 1e-7,
+                atol: float = 1e-7, name: str = "swing_sweep") -> Study:
     """The swing work cycle over `design` (factors named in `SWING_FACTORS`; their units
     are filled in). `duration` [s] shortens the 160 s cycle."""
     unknown = [f.name for f in design.factors if f.name not in SWING_FACTORS]

@@ -58,14 +58,14 @@ def test_sweep_command_writes_the_table_and_resumes(tmp_path, capsys):
 
     table = load_results(out).table
     # Cross-check: the sweep's point at 60 C and nominal leakage is the swing study's
-    # velocity/fixed case (README Table 11: 34.90 %), computed by another route (run_case
-    # compiles its own circuit and takes no parameter overrides). The Walther law gives
-    # 0.018 Pa s to 3e-15, and that alone moves CVODES's steps at rtol 1e-6 enough to change
-    # the efficiency by 2.6e-5 relative (measured), hence the tolerance.
+    # velocity/fixed case (README, Table 11 beside the thesis), computed by another route
+    # (run_case compiles its own circuit and takes no parameter overrides). The Walther law
+    # gives 0.018 Pa s to 3e-15, and that alone moves CVODES's steps enough to change the
+    # efficiency by 1e-7 relative at run_case's rtol 1e-7 (measured), hence the tolerance.
     reference, _ = run_case(SwingCase("velocity", "fixed"))
     assert table.loc[0, "cumulative_efficiency"] == pytest.approx(
-        reference["cumulative_efficiency"], rel=1e-4)
-    assert table.loc[0, "E_in_J"] == pytest.approx(reference["E_in_J"], rel=1e-4)
+        reference["cumulative_efficiency"], rel=1e-5)
+    assert table.loc[0, "E_in_J"] == pytest.approx(reference["E_in_J"], rel=1e-5)
     # Twice the leakage loses more of the pump's flow: less efficient.
     assert table.loc[1, "cumulative_efficiency"] < table.loc[0, "cumulative_efficiency"]
     # The energy accounts close at every point (E_in = load + losses + stored).
