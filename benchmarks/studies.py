@@ -1,7 +1,7 @@
 """Design studies at scale: the same swing-cycle study serially and on 2 workers, the
 per-point overhead of each executor, and compiling per worker against per point.
 
-    python benchmarks/studies.py [--points 200] [--workers 2] [--quick] [--no-dask]
+    python benchmarks/studies.py [--points 200] [--workers 2] [--quick] [--no-dask] [--quiet]
 
 1. ``--points`` simulations of the 160 s swing work cycle (velocity PID; oil temperature x
    leakage x inertia x motor kind, a grid of 5 x 4 x 5 x 2 = 200 points), serially, on a
@@ -167,6 +167,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--quick", action="store_true", help="40 points, 1 repetition")
     parser.add_argument("--no-dask", action="store_true")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
     args = parser.parse_args()
     points = 40 if args.quick else args.points
     dask = not args.no_dask
@@ -179,7 +180,8 @@ def main() -> None:
     load = os.getloadavg()
     print(f"{time.strftime('%Y-%m-%d %H:%M')}, {os.cpu_count()} cores, load average "
           f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f}\n")
-    with progress_settings(quiet=True):
+    # Progress goes to standard error, the tables to standard output.
+    with progress_settings(quiet=args.quiet):
         print(f"{points} swing work cycles (160 s each); wall times include worker start-up "
               f"and compiles\n")
         print("| executor | wall [s] | speed-up vs serial | sum of point times [s] | ok |")
