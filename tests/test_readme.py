@@ -26,9 +26,10 @@ TEXT = README.read_text()
 #: Placeholders of the README's commands and what stands in for them here.
 PLACEHOLDERS = {"package.module:factory": "hydrocomp.library.excavator:swing_plant"}
 #: Commands that take more than a few seconds (the full studies): run under `slow`.
-LONG = {"demo", "displacement-table", "robust", "swing", "cross-check", "benchmarks/run.py"}
+LONG = {"demo", "displacement-table", "robust", "swing", "cross-check", "benchmarks/run.py",
+        "sweep"}
 #: Options added when a command is run here: the README names `--quick` for the benchmarks.
-QUICK = {"python benchmarks/run.py": " --quick"}
+QUICK = {"python benchmarks/run.py": " --quick", "python benchmarks/studies.py": " --quick"}
 
 
 def fenced_blocks() -> list[tuple[str, str]]:
