@@ -357,10 +357,8 @@ def _config_header(interface: FmuInterface, fmi_version: str, code: GeneratedCod
     state_magic = int(hashlib.sha256(interface.token.encode()).hexdigest()[:7], 16) | 1
     names = [_c_string(v.name) for v in interface.variables]
     starts = [_c_double(v.start if v.start is not None else 0.0) for v in interface.variables]
-    # Ranges of everything a user may set while running: inputs, parameters, settings.
-    tunable = groups["input"] + groups["parameter"] + groups["setting"]
-    minima = [_c_double(v.min if v.min is not None else -math.inf) for v in tunable]
-    maxima = [_c_double(v.max if v.max is not None else math.inf) for v in tunable]
+    minima = [_c_double(v.min if v.min is not None else -math.inf) for v in interface.variables]
+    maxima = [_c_double(v.max if v.max is not None else math.inf) for v in interface.variables]
     nominals = [_c_double(v.nominal if v.nominal is not None else 1.0) for v in groups["state"]]
     deps = interface.dependencies
     rows = deps.derivatives + deps.outputs
@@ -397,7 +395,7 @@ def _config_header(interface: FmuInterface, fmi_version: str, code: GeneratedCod
         "/* by value reference */\n",
         _c_array("char *const", "hc_names", names),
         _c_array("double", "hc_start", starts),
-        "/* inputs, parameters, then integrator settings */\n",
+        "/* declared ranges by value reference, checked on every set */\n",
         _c_array("double", "hc_min", minima),
         _c_array("double", "hc_max", maxima),
         "/* states */\n",

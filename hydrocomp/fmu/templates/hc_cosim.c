@@ -28,11 +28,13 @@ static int solver_jacobian(void *context, double t, const double *x, double *dfd
 
 int hc_do_step(Instance *c, const char *function, double current, double step)
 {
-    double t0 = c->v.time, end = current + step, t;
+    double t0, end = current + step, t, tolerance;
     long steps0, rejected0, rhs0;
+    /* the instance is checked before anything of it is read */
     if (!hc_allowed(c, function, M_STEP)) {
         return ST_ERROR;
     }
+    t0 = c->v.time;
     if (c->kind != KIND_CS) {
         return hc_fail(c, "%s is a co-simulation function; this is a model exchange instance",
                        function);
@@ -41,9 +43,18 @@ int hc_do_step(Instance *c, const char *function, double current, double step)
         return hc_fail(c, "%s: communication point %g and step size %g must be finite, the step "
                           "positive", function, current, step);
     }
-    if (fabs(current - t0) > 1e-9 * fmax(fmax(fabs(t0), step), 1e-300)) {
+    /* rounding of the importer's time arithmetic: relative to the time, never more than a
+     * fraction of the step (a huge step must not excuse a communication point far away) */
+    tolerance = fmin(1e-9 * fmax(fabs(t0), 1.0), 1e-3 * step);
+    if (fabs(current - t0) > tolerance) {
         return hc_fail(c, "%s: communication point %.17g differs from the time of the FMU "
                           "%.17g", function, current, t0);
+    }
+    /* fail at once rather than after HC_MAX_STEPS steps of a degenerate step bound */
+    if (c->v.s[1] > 0.0 && step / c->v.s[1] > (double)HC_MAX_STEPS) {
+        return hc_fail(c, "%s: step %g with cosim.max_step = %g needs more than %ld internal "
+                          "steps; raise cosim.max_step or shorten the step", function, step,
+                       c->v.s[1], (long)HC_MAX_STEPS);
     }
     memcpy(c->x_saved, c->v.x, sizeof(c->x_saved));
     c->solver.n = HC_NX;

@@ -96,6 +96,9 @@ fmi2Status fmi2Reset(fmi2Component c) { return (fmi2Status)hc_reset((Instance *)
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        fmi2Real value[])
 {
+    /* the FMI 2.0 state tables (sections 3.2.3 and 4.2.4) allow fmi2GetReal from
+     * Initialization Mode on, not in Instantiated */
+    CHECK((Instance *)c, "fmi2GetReal", M_GET & ~M_INST);
     return (fmi2Status)hc_get_reals((Instance *)c, "fmi2GetReal", vr, nvr, value);
 }
 

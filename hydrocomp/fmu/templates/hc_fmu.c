@@ -256,15 +256,11 @@ static int check_set_real(Instance *c, const char *function, unsigned vr, double
             return hc_fail(c, "%s: parameter %s can only be changed in Event Mode, not in "
                               "Continuous-Time Mode", function, hc_names[vr]);
         }
-        if (value < hc_min[vr - VR_U] || value > hc_max[vr - VR_U]) {
-            return hc_fail(c, "%s: parameter %s = %g is outside its valid range [%g, %g]",
-                           function, hc_names[vr], value, hc_min[vr - VR_U], hc_max[vr - VR_U]);
-        }
-    } else if (IN_U(vr)) {
-        if (value < hc_min[vr - VR_U] || value > hc_max[vr - VR_U]) {
-            return hc_fail(c, "%s: input %s = %g is outside its valid range [%g, %g]",
-                           function, hc_names[vr], value, hc_min[vr - VR_U], hc_max[vr - VR_U]);
-        }
+    }
+    if (value < hc_min[vr] || value > hc_max[vr]) {
+        return hc_fail(c, "%s: %s %s = %g is outside its valid range [%g, %g]", function,
+                       IN_U(vr) ? "input" : (IN_X(vr) ? "state" : "parameter"), hc_names[vr],
+                       value, hc_min[vr], hc_max[vr]);
     }
     return ST_OK;
 }
@@ -438,9 +434,9 @@ int hc_enter_initialization(Instance *c, const char *function, int tolerance_def
         return hc_fail(c, "%s: start time %g is not finite", function, start_time);
     }
     if (tolerance_defined && c->kind == KIND_CS && HC_NS > 0 && !c->v.tolerance_set) {
-        if (!(tolerance >= hc_min[VR_S - VR_U] && tolerance <= hc_max[VR_S - VR_U])) {
+        if (!(tolerance >= hc_min[VR_S] && tolerance <= hc_max[VR_S])) {
             return hc_fail(c, "%s: tolerance %g is outside the valid range [%g, %g] of %s",
-                           function, tolerance, hc_min[VR_S - VR_U], hc_max[VR_S - VR_U],
+                           function, tolerance, hc_min[VR_S], hc_max[VR_S],
                            hc_names[VR_S]);
         }
         c->v.s[0] = tolerance;

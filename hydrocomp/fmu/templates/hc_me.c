@@ -165,11 +165,13 @@ int hc_directional_derivative(Instance *c, const char *function, const unsigned 
     }
     for (i = 0; i < n_unknowns; i++) {
         unsigned vr = unknowns[i];
-        if (IN_DX(vr)) {
-            sensitivity[i] = c->sens_x[vr - VR_DX];
-        } else if (IN_Y(vr)) {
-            sensitivity[i] = c->sens_y[vr - VR_Y];
+        double value = IN_DX(vr) ? c->sens_x[vr - VR_DX] : c->sens_y[vr - VR_Y];
+        if (!isfinite(value)) {
+            return hc_fail(c, "%s: the derivative of %s is %g at t = %.17g: the model equations "
+                              "are not differentiable at the current states, inputs and "
+                              "parameters", function, hc_names[vr], value, c->v.time);
         }
+        sensitivity[i] = value;
     }
     return ST_OK;
 }
