@@ -10,6 +10,7 @@ import os
 import shutil
 import stat
 import zipfile
+import zlib
 from pathlib import Path, PurePosixPath
 
 from ..errors import HydrocompError
@@ -83,9 +84,20 @@ def extract_fmu(path: str | os.PathLike[str], directory: str | os.PathLike[str],
                     f"refusing to unzip it")
         for info in infos:
             target = root / info.filename
-            if info.is_dir():
-                target.mkdir(parents=True, exist_ok=True)
-                continue
-            target.parent.mkdir(parents=True, exist_ok=True)
-            with archive.open(info) as source, open(target, "wb") as sink:
-                shutil.copyfileobj(source, sink)
+            try:
+                if info.is_dir():
+                    target.mkdir(parents=True, exist_ok=True)
+                    continue
+                target.parent.mkdir(parents=True, exist_ok=True)
+                with archive.open(info) as source, open(target, "wb") as sink:
+                    shutil.copyfileobj(source, sink)
+            except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError) as error:
+                raise FMUImportError(
+                    f"FMU {label!r}: the archive entry {info.filename!r} is corrupt "
+                    f"({type(error).__name__}: {error}); refusing to import it") from None
+            except OSError as error:
+                # a file and a folder of the same name, or a name the file system refuses
+                raise FMUImportError(
+                    f"FMU {label!r}: the archive entry {info.filename!r} cannot be unzipped "
+                    f"({error.strerror or error}); a file and a folder of the same name?"
+                ) from None

@@ -124,6 +124,8 @@ class FmuCallback(ca.Callback):
         """``dout/d(t, x, u, p) . (dt, dx, du, dp)``."""
         nx, nu, n_p, ny = self.sizes
         result = np.zeros(nx + ny)
+        # discrete inputs and outputs are piecewise constant: zero derivative between events
+        du = np.where(self.me.real_inputs, du, 0.0) if nu else du
         rest_t, rest_p = dt, dp
         if self.me.directional:
             if np.any(dx) or np.any(du):
@@ -131,6 +133,8 @@ class FmuCallback(ca.Callback):
             dx, du = np.zeros_like(dx), np.zeros_like(du)
         if rest_t or np.any(rest_p) or np.any(dx) or np.any(du):
             result += self._finite_difference(t, x, u, p, rest_t, dx, du, rest_p)
+        if ny:
+            result[nx:][~self.me.real_outputs] = 0.0
         return result
 
     def _finite_difference(self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray,

@@ -45,7 +45,7 @@ from ..errors import SimulationError
 from ..model import Model
 from ..simulate import InputSpec, SimulationResult, _Signal, consistent_algebraics
 from .description import FMUSignal, UnpackedFMU
-from .instance import FMULog, call_error, free_instance, instantiate
+from .instance import FMULog, TypedValues, call_error, free_instance, instantiate
 
 __all__ = ["cosimulate"]
 
@@ -66,21 +66,24 @@ class _Slave:
     def fmi3(self) -> bool:
         return self.fmu.fmi_version == "3.0"
 
-    def set(self, vr: Sequence[int], values: Sequence[float]) -> None:
-        if not vr:
+    def set(self, signals: Sequence[FMUSignal], values: Sequence[float]) -> None:
+        if not signals:
             return
-        values = [float(v) for v in values]
-        if self.fmi3:
-            self.instance.setFloat64(list(vr), values)
-        else:
-            self.instance.setReal(list(vr), values)
+        try:
+            TypedValues(lambda: self.instance, signals, self.fmi3).set(values)
+        except Exception as error:  # FMPy raises FMICallException and plain Exceptions
+            raise call_error(self.fmu, f"setting {', '.join(s.name for s in signals)} to "
+                                       f"{[float(v) for v in values]}", error,
+                             self.log) from None
 
-    def get(self, vr: Sequence[int]) -> np.ndarray:
-        if not vr:
+    def get(self, signals: Sequence[FMUSignal]) -> np.ndarray:
+        if not signals:
             return np.zeros(0)
-        values = self.instance.getFloat64(list(vr)) if self.fmi3 else \
-            self.instance.getReal(list(vr))
-        return np.array(values, dtype=float)
+        try:
+            return TypedValues(lambda: self.instance, signals, self.fmi3).get()
+        except Exception as error:
+            raise call_error(self.fmu, f"getting {', '.join(s.name for s in signals)}", error,
+                             self.log) from None
 
     def free(self) -> None:
         free_instance(self.instance)
@@ -211,10 +214,11 @@ def _run(model: Model | None, slaves: dict[str, _Slave], connections: list[tuple
     observables = model.observable_names if model is not None else []
     obs_index = {n: k for k, n in enumerate(observables)}
     model_inputs = model.input_names if model is not None else []
-    # FMU -> model: (slave, vr, model input index); model -> FMU: (observable index, slave, vr)
-    to_model: list[tuple[_Slave, int, int]] = []
-    to_fmu: list[tuple[int, _Slave, int]] = []
-    fmu_to_fmu: list[tuple[_Slave, int, _Slave, int]] = []
+    # FMU -> model: (slave, signal, model input index); model -> FMU: (observable index,
+    # slave, signal)
+    to_model: list[tuple[_Slave, FMUSignal, int]] = []
+    to_fmu: list[tuple[int, _Slave, FMUSignal]] = []
+    fmu_to_fmu: list[tuple[_Slave, FMUSignal, _Slave, FMUSignal]] = []
     driven: set[str] = set()
     for source, destination in connections:
         src_slave, src_name = _split(source, slaves)
@@ -223,13 +227,13 @@ def _run(model: Model | None, slaves: dict[str, _Slave], connections: list[tuple
             raise ValueError(f"connections: {destination!r} is driven twice")
         driven.add(destination)
         if dst_slave is not None:
-            dst_vr = dst_slave.fmu.signal(dst_name, "input").value_reference
+            dst_vr = dst_slave.fmu.signal(dst_name, "input")
         elif dst_name not in model_inputs:
             raise KeyError(f"connections: {destination!r} is neither an FMU input "
                            f"('<fmu>.<name>' with an FMU of {sorted(slaves)}) nor an input of "
                            f"the model; its inputs are {model_inputs}")
         if src_slave is not None:
-            src_vr = src_slave.fmu.signal(src_name).value_reference
+            src_vr = src_slave.fmu.signal(src_name)
             if dst_slave is not None:
                 fmu_to_fmu.append((src_slave, src_vr, dst_slave, dst_vr))
             else:
@@ -243,7 +247,7 @@ def _run(model: Model | None, slaves: dict[str, _Slave], connections: list[tuple
                                  f"variables of the model; connect them in the model")
             to_fmu.append((obs_index[src_name], dst_slave, dst_vr))
     given: dict[str, _Signal] = {}
-    fmu_given: list[tuple[_Slave, int, _Signal]] = []
+    fmu_given: list[tuple[_Slave, FMUSignal, _Signal]] = []
     native_given: list[tuple[int, _Signal]] = []
     for name, spec in inputs.items():
         if name in driven:
@@ -251,7 +255,7 @@ def _run(model: Model | None, slaves: dict[str, _Slave], connections: list[tuple
         slave, fmi_name = _split(name, slaves)
         given[name] = _Signal(name, spec)
         if slave is not None:
-            fmu_given.append((slave, slave.fmu.signal(fmi_name, "input").value_reference,
+            fmu_given.append((slave, slave.fmu.signal(fmi_name, "input"),
                               given[name]))
         elif name in model_inputs:
             native_given.append((model_inputs.index(name), given[name]))
@@ -296,7 +300,7 @@ def _run(model: Model | None, slaves: dict[str, _Slave], connections: list[tuple
     for slave in slaves.values():
         slave.instance = instantiate(slave.fmu, "cs", slave.name, slave.log)
         starts = by_slave[slave.name]
-        vrs = [slave.fmu.signal(n).value_reference for n in starts]
+        vrs = [slave.fmu.signal(n) for n in starts]
         try:
             if slave.fmi3:
                 slave.set(vrs, list(starts.values()))
@@ -333,15 +337,16 @@ def _run(model: Model | None, slaves: dict[str, _Slave], connections: list[tuple
         obs = native.observe(float(times[k]), x, z, u_k, p) if native is not None \
             else np.zeros(0)
         native_rows.append(obs)
-        fmu_rows.append(np.concatenate([s.get([v.value_reference for v in s.record])
+        fmu_rows.append(np.concatenate([s.get(s.record)
                                         for s in slaves.values()]) if slaves else np.zeros(0))
         return obs
 
     def result(n_done: int) -> SimulationResult:
         names = list(observables) + [f"{s.name}.{v.name}" for s in slaves.values()
                                      for v in s.record]
-        values = np.hstack([np.array(native_rows[:n_done]).reshape(n_done, -1),
-                            np.array(fmu_rows[:n_done]).reshape(n_done, -1)]).T
+        n_fmu = sum(len(s.record) for s in slaves.values())
+        values = np.hstack([np.array(native_rows[:n_done]).reshape(n_done, len(observables)),
+                            np.array(fmu_rows[:n_done]).reshape(n_done, n_fmu)]).T
         units = {n: model.info(n).unit for n in observables} if model is not None else {}
         units.update({f"{s.name}.{v.name}": v.unit for s in slaves.values() for v in s.record})
         params = dict(zip(model.parameter_names, p.tolist())) if model is not None else {}

@@ -24,11 +24,17 @@ __all__ = ["SUPPORTED_VERSIONS", "FMUSignal", "UnpackedFMU"]
 
 SUPPORTED_VERSIONS = ("2.0", "3.0")
 _REAL_TYPES = ("Real", "Float64", "Float32")
+#: FMI types exchanged as numbers: reals, integers of every width, booleans, enumerations
+_NUMBER_TYPES = _REAL_TYPES + ("Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32",
+                               "UInt32", "Int64", "UInt64", "Boolean", "Enumeration")
 
 
 @dataclass(frozen=True)
 class FMUSignal:
-    """One real scalar variable of an FMU: name, value reference and documentation."""
+    """One scalar variable of an FMU: name, value reference, FMI type and documentation.
+
+    `type` is the FMI type name ('Real', 'Float64', 'Float32', 'Integer', 'Int32',
+    'Boolean', ...); integers and booleans are exchanged as floats (0/1 for booleans)."""
 
     name: str
     value_reference: int
@@ -40,6 +46,13 @@ class FMUSignal:
     min: float = -math.inf
     max: float = math.inf
     nominal: float = 1.0
+    type: str = "Real"
+
+    @property
+    def discrete(self) -> bool:
+        """Changes only at events: discrete or non-real variables (set in Event Mode)."""
+        return self.variability in ("discrete", "fixed", "tunable", "constant") or \
+            self.type not in _REAL_TYPES
 
 
 def _float(value: Any, default: float) -> float:
@@ -51,15 +64,25 @@ def _float(value: Any, default: float) -> float:
         return default
 
 
+def _start(value: Any) -> float | None:
+    if value in (None, ""):
+        return None
+    if isinstance(value, str) and value.strip().lower() in ("true", "false"):
+        return float(value.strip().lower() == "true")
+    return _float(value, 0.0)
+
+
 def _signal(variable: Any) -> FMUSignal:
-    unit = variable.unit or (variable.declaredType.unit if variable.declaredType else "")
-    nominal = _float(variable.nominal, 1.0)
+    unit = getattr(variable, "unit", None) or (
+        getattr(variable.declaredType, "unit", "") if variable.declaredType else "")
+    nominal = _float(getattr(variable, "nominal", None), 1.0)
     return FMUSignal(
         name=variable.name, value_reference=int(variable.valueReference),
         causality=variable.causality or "local", variability=variable.variability or "",
-        start=None if variable.start in (None, "") else _float(variable.start, 0.0),
+        start=_start(variable.start), type=variable.type,
         unit=unit or "", description=variable.description or "",
-        min=_float(variable.min, -math.inf), max=_float(variable.max, math.inf),
+        min=_float(getattr(variable, "min", None), -math.inf),
+        max=_float(getattr(variable, "max", None), math.inf),
         nominal=nominal if nominal > 0 and math.isfinite(nominal) else 1.0,
     )
 
@@ -136,8 +159,34 @@ class UnpackedFMU:
             raise self.error(f"malformed modelDescription.xml: "
                              f"{text[0] if text else type(error).__name__}") from None
 
+    def _check_value_references(self) -> None:
+        """Two variables on one value reference: FMI 3.0 forbids it; FMI 2.0 allows it for
+        aliases of one type and causality (one value under two names), nothing else."""
+        seen: dict[tuple[str, int], Any] = {}
+        for v in self.description.modelVariables:
+            base = "Real" if v.type in _REAL_TYPES and self.fmi_version == "2.0" else v.type
+            key = (base, int(v.valueReference))
+            other = seen.setdefault(key, v)
+            if other is v:
+                continue
+            if self.fmi_version != "2.0" or other.causality != v.causality:
+                raise self.error(
+                    f"malformed modelDescription.xml: the variables {other.name!r} "
+                    f"({other.causality}) and {v.name!r} ({v.causality}) share the value "
+                    f"reference {v.valueReference}")
+
     def _collect(self) -> None:
         md = self.description
+        self._check_value_references()
+        for v in md.modelVariables:
+            if v.dimensions and (v.causality in ("input", "output", "parameter")
+                                 or v.derivative is not None
+                                 or any(d.variable is v for d in md.derivatives)):
+                # the continuous-state vector and the exchanged values would no longer be
+                # one number per variable
+                raise self.error(f"the {v.causality} {v.type} variable {v.name!r} is an array "
+                                 f"({'x'.join(str(d.start) for d in v.dimensions)}); FMI 3.0 "
+                                 f"arrays are not supported by hydrocomp's import")
         self.states: list[FMUSignal] = []
         self.derivatives: list[FMUSignal] = []
         for unknown in md.derivatives:
@@ -147,14 +196,23 @@ class UnpackedFMU:
                                  f"{unknown.variable.name!r} names no state")
             self.states.append(_signal(state))
             self.derivatives.append(_signal(unknown.variable))
-        real = [v for v in md.modelVariables if v.type in _REAL_TYPES
-                and not (v.dimensions or [])]
-        self.inputs = [_signal(v) for v in real if v.causality == "input"]
-        self.outputs = [_signal(v) for v in real if v.causality == "output"]
-        self.parameters = [_signal(v) for v in real if v.causality == "parameter"
-                           and v.variability in ("fixed", "tunable")]
+        numbers = [v for v in md.modelVariables if v.type in _NUMBER_TYPES
+                   and not (v.dimensions or [])]
+        self.inputs = [_signal(v) for v in numbers if v.causality == "input"]
+        self.outputs = [_signal(v) for v in numbers if v.causality == "output"]
+        self.parameters = [_signal(v) for v in numbers if v.causality == "parameter"
+                           and v.variability in ("fixed", "tunable") and v.type in _REAL_TYPES]
+        self.n_event_indicators = int(md.numberOfEventIndicators or 0)
         self._dependencies = {unknown.variable.name: unknown.dependencies
                               for unknown in list(md.derivatives) + list(md.outputs)}
+
+    def needs_completed_integrator_step(self) -> bool:
+        """Whether the model-exchange interface asks for CompletedIntegratorStep calls."""
+        attributes = self._interfaces.get("ModelExchange", {})
+        if self.fmi_version == "2.0":
+            return attributes.get("completedIntegratorStepNotNeeded", "false") not in ("true",
+                                                                                       "1")
+        return attributes.get("needsCompletedIntegratorStep", "false") in ("true", "1")
 
     def require(self, kind: str) -> str:
         """Check that the FMU has the interface `kind` ('me' or 'cs') and its binary for

@@ -46,7 +46,7 @@ import casadi as ca
 import numpy as np
 
 from ..component import Component, Parameter, der, time
-from ..ports import HydraulicPort
+from ..ports import HydraulicPort, RealOutput
 from .archive import FMUImportError, extract_fmu
 from .callback import FmuCallback, dependency_pattern, keep_alive
 from .description import SUPPORTED_VERSIONS as SUPPORTED_VERSIONS
@@ -141,15 +141,32 @@ class FMUComponent(Component):
         me = ModelExchange(fmu, name, fmu.inputs, fmu.outputs, fmu.parameters)
         function = FmuCallback(f"fmu_{name}", me, sizes,
                                 dependency_pattern(fmu, fmu.outputs, fmu.inputs))
-        self._check_evaluation(fmu, me.evaluate)
+        p0 = np.array([0.0 if s.start is None else s.start for s in fmu.parameters])
+        # the states' start values are the FMU's own, after its initialization mode (states
+        # without a start value, or computed from parameters, included)
+        object.__setattr__(self, "state_starts", me.start_states(p0))
+        self._check_events(fmu, me)
+        self._check_evaluation(fmu, me.evaluate, self.state_starts, p0)
         keep_alive(function, fmu)
         object.__setattr__(self, "function", function)
 
     @staticmethod
-    def _check_evaluation(fmu: UnpackedFMU, evaluate: Callable[..., np.ndarray]) -> None:
-        x0 = np.array([0.0 if s.start is None else s.start for s in fmu.states])
+    def _check_events(fmu: UnpackedFMU, me: ModelExchange) -> None:
+        """The kernel integrates the FMU's equations as one smooth ODE: an FMU with state or
+        time events would be integrated straight through them, so it is refused."""
+        problems = []
+        if fmu.n_event_indicators:
+            problems.append(f"{fmu.n_event_indicators} event indicator(s) (state events)")
+        if me.next_event_time is not None:
+            problems.append(f"a time event at t = {me.next_event_time:g} s")
+        if problems:
+            raise fmu.error(f"has {' and '.join(problems)}; hydrocomp's import integrates an "
+                            f"FMU as a smooth ODE and would step over its events")
+
+    @staticmethod
+    def _check_evaluation(fmu: UnpackedFMU, evaluate: Callable[..., np.ndarray],
+                          x0: np.ndarray, p0: np.ndarray) -> None:
         u0 = np.array([0.0 if s.start is None else s.start for s in fmu.inputs])
-        p0 = np.array([0.0 if s.start is None else s.start for s in fmu.parameters])
         value = evaluate(0.0, x0, u0, p0)
         if not np.all(np.isfinite(value)):
             bad = [n for n, v in zip([d.name for d in fmu.derivatives]
@@ -164,9 +181,19 @@ class FMUComponent(Component):
         for port in self.hydraulic_ports:
             ports[port] = HydraulicPort(f"hydraulic boundary of FMU {fmu.label}")
             setattr(self, port, ports[port])
-        states = [self.variable(s.name, start=0.0 if s.start is None else s.start,
-                                unit=s.unit, description=s.description, nominal=s.nominal)
-                  for s in fmu.states]
+        # a state that is also an output (one value reference) is the output port's value
+        output_states = {y.value_reference for y in fmu.outputs}
+        states = []
+        for s, start in zip(fmu.states, self.state_starts, strict=True):
+            if s.value_reference in output_states:
+                port = RealOutput(s.description, unit=s.unit or "1", start=float(start),
+                                  nominal=s.nominal)
+                setattr(self, s.name, port)
+                self._output_names.append(s.name)
+                states.append(port.value)
+            else:
+                states.append(self.variable(s.name, start=float(start), unit=s.unit,
+                                            description=s.description, nominal=s.nominal))
         inputs = []
         for v in fmu.inputs:
             if v.name in bound_inputs:
@@ -185,6 +212,8 @@ class FMUComponent(Component):
         for j, s in enumerate(fmu.states):
             self.equation(der(states[j]) == out[j], label=f"der({s.name}) from the FMU")
         for k, y in enumerate(fmu.outputs):
+            if y.value_reference in {x.value_reference for x in fmu.states}:
+                continue  # the state itself
             if y.name in bound_outputs:
                 self.equation(ports[bound_outputs[y.name]].p == out[nx + k],
                               label=f"{bound_outputs[y.name]}.p = {y.name} from the FMU")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import os
 from collections.abc import Sequence
 from typing import Any
 
@@ -43,6 +44,10 @@ def instantiate(fmu: UnpackedFMU, kind: str, instance_name: str,
     md = fmu.description
     common = {"guid": md.guid, "unzipDirectory": str(fmu.directory),
               "modelIdentifier": identifier, "instanceName": instance_name}
+    # FMPy changes into the binary folder to load the library and stays there when loading
+    # fails; the folder is removed with the failed FMU, which would break every later
+    # relative path and import in the process
+    working_directory = os.getcwd()
     try:
         if fmu.fmi_version == "2.0":
             from fmpy import fmi2
@@ -71,6 +76,9 @@ def instantiate(fmu: UnpackedFMU, kind: str, instance_name: str,
         detail = log.last()
         raise fmu.error(f"cannot be loaded or instantiated: {error}"
                         + (f" (the FMU says: {detail})" if detail else "")) from None
+    finally:
+        if os.getcwd() != working_directory:
+            os.chdir(working_directory)
     return instance
 
 
@@ -93,11 +101,83 @@ def call_error(fmu: UnpackedFMU, doing: str, error: Exception, log: FMULog) -> F
                                                    else ""))
 
 
+def _setter_getter(fmi3: bool, fmi_type: str) -> tuple[str, str, type]:
+    """Names of FMPy's set/get methods for an FMI type, and the Python type of the values."""
+    if fmi_type in ("Real", "Float64"):
+        return ("setFloat64", "getFloat64", float) if fmi3 else ("setReal", "getReal", float)
+    if fmi_type == "Float32":
+        return "setFloat32", "getFloat32", float
+    if fmi_type == "Boolean":
+        return "setBoolean", "getBoolean", bool
+    if fmi_type in ("Integer", "Enumeration"):
+        return ("setInt64", "getInt64", int) if fmi3 else ("setInteger", "getInteger", int)
+    return f"set{fmi_type}", f"get{fmi_type}", int
+
+
+class TypedValues:
+    """Getting and setting a fixed list of variables of mixed FMI types as one float
+    vector: one FMPy call per type."""
+
+    def __init__(self, instance_of: Any, signals: Sequence[FMUSignal], fmi3: bool) -> None:
+        self._instance_of = instance_of  # () -> the FMPy instance (it is re-created)
+        groups: dict[str, list[int]] = {}
+        for k, s in enumerate(signals):
+            groups.setdefault(s.type, []).append(k)
+        self.n = len(signals)
+        self._groups = [(
+            *_setter_getter(fmi3, t), [signals[k].value_reference for k in ks],
+            np.array(ks, dtype=int)) for t, ks in groups.items()]
+
+    def set(self, values: Sequence[float] | np.ndarray) -> None:
+        instance = self._instance_of()
+        values = np.asarray(values, dtype=float)
+        for setter, _, kind, vrs, ks in self._groups:
+            if kind is float:
+                data = [float(v) for v in values[ks]]
+            else:
+                # integers and booleans: exact values only, a fraction would be truncated
+                bad = [float(v) for v in values[ks] if not float(v).is_integer()]
+                if bad:
+                    raise ValueError(f"the integer/boolean variables {vrs} cannot take the "
+                                     f"values {bad}")
+                data = [kind(int(v)) for v in values[ks]]
+            getattr(instance, setter)(vrs, data)
+
+    def get(self) -> np.ndarray:
+        instance = self._instance_of()
+        out = np.zeros(self.n)
+        for _, getter, _, vrs, ks in self._groups:
+            out[ks] = [float(v) for v in getattr(instance, getter)(vrs)]
+        return out
+
+
+def event_iteration(instance: Any, fmi3: bool) -> tuple[bool, float | None]:
+    """Run newDiscreteStates/updateDiscreteStates until the FMU needs no more; returns
+    (terminate requested, next time event or None). The instance is in Event Mode."""
+    for _ in range(1000):
+        if fmi3:
+            needed, terminate, _, _, defined, next_time = instance.updateDiscreteStates()
+        else:
+            info = instance.newDiscreteStates()
+            needed, terminate = info[0], info[1]
+            defined, next_time = info[4], info[5]
+        if terminate:
+            return True, None
+        if not needed:
+            return False, float(next_time) if defined else None
+    raise RuntimeError("the event iteration did not converge in 1000 iterations")
+
+
 class ModelExchange:
     """One model-exchange instance evaluating ``(t, x, u, p) -> (der(x), y)``.
 
     Parameters are set before initialization; a changed parameter vector resets and
-    re-initializes the instance. The last evaluation is cached.
+    re-initializes the instance. Continuous inputs are set in Continuous-Time Mode; discrete
+    ones (discrete variability, integers, booleans) in Event Mode, through an event
+    iteration when their value changes. The last evaluation is cached.
+
+    Attributes after initialization: `x_start` (the states after the FMU's own
+    initialization) and `next_event_time` (the first time event, or None).
     """
 
     def __init__(self, fmu: UnpackedFMU, name: str, inputs: Sequence[FMUSignal],
@@ -115,55 +195,62 @@ class ModelExchange:
         self.directional = fmu.provides_directional_derivatives("me")
         self.instance: Any = None
         self.p: np.ndarray | None = None
+        self.x_start: np.ndarray = np.array([0.0 if s.start is None else s.start
+                                             for s in fmu.states])
+        self.next_event_time: float | None = None
+        self.mode = "none"
+        continuous = [k for k, s in enumerate(inputs) if not s.discrete]
+        discrete = [k for k, s in enumerate(inputs) if s.discrete]
+        self._u_continuous = np.array(continuous, dtype=int)
+        self._u_discrete = np.array(discrete, dtype=int)
+        self._continuous_inputs = TypedValues(lambda: self.instance,
+                                              [inputs[k] for k in continuous], self.fmi3)
+        self._discrete_inputs = TypedValues(lambda: self.instance,
+                                            [inputs[k] for k in discrete], self.fmi3)
+        self._outputs = TypedValues(lambda: self.instance, list(outputs), self.fmi3)
+        self._parameters = TypedValues(lambda: self.instance, list(parameters), self.fmi3)
+        self._discrete_set: np.ndarray | None = None
+        # discrete signals are piecewise constant: zero derivative between events
+        self.real_inputs = np.array([not s.discrete for s in inputs], dtype=bool)
+        self.real_outputs = np.array([not s.discrete for s in outputs], dtype=bool)
         self._x = (ctypes.c_double * max(self.nx, 1))()
         self._dx = (ctypes.c_double * max(self.nx, 1))()
         self._key: bytes | None = None
         self._value: np.ndarray | None = None
 
-    def _set(self, vr: list[int], values: Sequence[float]) -> None:
-        if not vr:
-            return
-        if self.fmi3:
-            self.instance.setFloat64(vr, [float(v) for v in values])
-        else:
-            self.instance.setReal(vr, [float(v) for v in values])
-
-    def _get(self, vr: list[int]) -> list[float]:
-        if not vr:
-            return []
-        return list(self.instance.getFloat64(vr) if self.fmi3 else self.instance.getReal(vr))
-
-    def _initialize(self, p: np.ndarray) -> None:
+    def _initialize(self, p: np.ndarray, u: np.ndarray | None = None) -> None:
         try:
             if self.instance is None:
                 self.instance = instantiate(self.fmu, "me", self.name, self.log)
             else:
                 self.instance.reset()
             inst = self.instance
-            if self.fmi3:
-                self._set(self.vr_p, p)
-                inst.enterInitializationMode(startTime=0.0)
-                inst.exitInitializationMode()
-                while True:
-                    needed, *_ = inst.updateDiscreteStates()
-                    if not needed:
-                        break
-            else:
+            if not self.fmi3:
                 inst.setupExperiment(startTime=0.0)
-                self._set(self.vr_p, p)
+            self._parameters.set(p)
+            if u is not None:
+                self._continuous_inputs.set(u[self._u_continuous])
+                self._discrete_inputs.set(u[self._u_discrete])
+            if self.fmi3:
+                inst.enterInitializationMode(startTime=0.0)
+            else:
                 inst.enterInitializationMode()
-                inst.exitInitializationMode()
-                while True:
-                    needed, *_ = inst.newDiscreteStates()
-                    if not needed:
-                        break
+            inst.exitInitializationMode()  # model exchange: now in Event Mode
+            terminate, self.next_event_time = event_iteration(inst, self.fmi3)
+            if terminate:
+                raise RuntimeError("the FMU asked to terminate during initialization")
             inst.enterContinuousTimeMode()
+            self.mode = "continuous"
+            if self.nx:
+                inst.getContinuousStates(self._x, self.nx)
+                self.x_start = np.array(list(self._x)[: self.nx], dtype=float)
         except FMUImportError:
             raise
         except Exception as error:
             self.instance = None
             raise call_error(self.fmu, "initialization", error, self.log) from None
         self.p = np.array(p, dtype=float)
+        self._discrete_set = None if u is None else np.array(u[self._u_discrete], dtype=float)
         self._key = None
 
     def _prepare(self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> None:
@@ -173,7 +260,17 @@ class ModelExchange:
         if self.nx:
             self._x[:] = [float(v) for v in x]
             self.instance.setContinuousStates(self._x, self.nx)
-        self._set(self.vr_u, u)
+        u = np.asarray(u, dtype=float)
+        if len(self._u_discrete):
+            discrete = u[self._u_discrete]
+            if self._discrete_set is None or not np.array_equal(discrete, self._discrete_set):
+                self.instance.enterEventMode()
+                self._discrete_inputs.set(discrete)
+                event_iteration(self.instance, self.fmi3)
+                self.instance.enterContinuousTimeMode()
+                self._discrete_set = discrete.copy()
+        if len(self._u_continuous):
+            self._continuous_inputs.set(u[self._u_continuous])
 
     def _read(self) -> np.ndarray:
         if self.nx:
@@ -182,7 +279,13 @@ class ModelExchange:
             else:
                 self.instance.getDerivatives(self._dx, self.nx)
         dx = list(self._dx)[: self.nx]
-        return np.array(dx + self._get(self.vr_y), dtype=float)
+        return np.concatenate([dx, self._outputs.get()])
+
+    def start_states(self, p: np.ndarray) -> np.ndarray:
+        """The continuous states after the FMU's own initialization with parameters `p`."""
+        if self.p is None or not np.array_equal(p, self.p):
+            self._initialize(p)
+        return self.x_start.copy()
 
     def evaluate(self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
         """``[der(x); y]`` at the given point."""
@@ -204,16 +307,20 @@ class ModelExchange:
     def directional_derivative(self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray,
                                seed_x: np.ndarray, seed_u: np.ndarray) -> np.ndarray:
         """``d[der(x); y]/d(x, u) . (seed_x, seed_u)`` from the FMU."""
-        unknowns = self.vr_dx + self.vr_y
-        knowns = self.vr_x + self.vr_u
-        seed = [float(v) for v in np.concatenate([seed_x, seed_u])]
+        rows = np.concatenate([np.ones(self.nx, dtype=bool), self.real_outputs])
+        unknowns = [vr for vr, real in zip(self.vr_dx + self.vr_y, rows, strict=True) if real]
+        knowns = self.vr_x + [vr for vr, real in zip(self.vr_u, self.real_inputs, strict=True)
+                              if real]
+        seed = [float(v) for v in np.concatenate([seed_x, np.asarray(seed_u)[self.real_inputs]])]
         try:
             self._prepare(t, x, u, p)
             out = self.instance.getDirectionalDerivative(unknowns, knowns, seed)
         except Exception as error:
             self._key = None
             raise call_error(self.fmu, "directional derivative", error, self.log) from None
-        return np.array(out, dtype=float)
+        result = np.zeros(len(rows))
+        result[rows] = out
+        return result
 
     def free(self) -> None:
         free_instance(self.instance)

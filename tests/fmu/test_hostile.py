@@ -10,7 +10,14 @@ from pathlib import Path
 
 import pytest
 
-from hydrocomp.fmu import FMUComponent, FMUImportError, UnpackedFMU, cosimulate, extract_fmu
+from hydrocomp.fmu import (
+    FMUComponent,
+    FMUImportError,
+    UnpackedFMU,
+    cosimulate,
+    description,
+    extract_fmu,
+)
 from hydrocomp.fmu.crosscheck import cross_check
 
 from .conftest import OscillatorModel
@@ -25,16 +32,20 @@ MINIMAL_MD = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def _leftovers() -> set[str]:
-    return {p.name for p in Path(tempfile.gettempdir()).glob("hydrocomp_import_*")}
-
-
 @pytest.fixture(autouse=True)
-def no_leftover_folders():
-    """Every test here must remove the folders it unzipped into, also on errors."""
-    before = _leftovers()
+def no_leftover_folders(monkeypatch):
+    """Every test here must remove the folders it unzipped into, also on errors (the folders
+    this process creates are tracked: other processes share the temporary directory)."""
+    created: list[str] = []
+    mkdtemp = tempfile.mkdtemp
+
+    def tracked(*args, **kwargs):
+        created.append(mkdtemp(*args, **kwargs))
+        return created[-1]
+
+    monkeypatch.setattr(description.tempfile, "mkdtemp", tracked)
     yield
-    assert _leftovers() - before == set()
+    assert [d for d in created if Path(d).exists()] == []
 
 
 def _zip(path: Path, entries: dict[str, bytes], *, symlinks: dict[str, str] | None = None
@@ -191,3 +202,68 @@ def test_a_broken_fmu_leaves_no_folder_and_a_good_one_cleans_up(oscillator_fmu):
     assert folder.is_dir()
     component.close()
     assert not folder.exists()
+
+
+def test_a_corrupt_archive_member_is_an_import_error(tmp_path, oscillator_fmu):
+    """One byte of the compressed model description flipped: the CRC check fails."""
+    path = tmp_path / "corrupt.fmu"
+    with zipfile.ZipFile(oscillator_fmu) as source, \
+            zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as target:
+        for info in source.infolist():
+            target.writestr(info.filename, source.read(info))
+    data = bytearray(path.read_bytes())
+    with zipfile.ZipFile(path) as archive:
+        info = archive.getinfo("modelDescription.xml")
+    start = info.header_offset + 30 + len(info.filename) + len(info.extra)
+    data[start + info.compress_size // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.raises(FMUImportError, match=r"FMU 'corrupt.fmu': the archive entry "
+                                             r"'modelDescription.xml' is corrupt"):
+        FMUComponent("osc", path)
+
+
+def test_a_file_and_a_folder_of_one_name_is_an_import_error(tmp_path):
+    path = _zip(tmp_path / "clash.fmu", {"modelDescription.xml": _md(),
+                                         "resources": b"a file", "resources/data.txt": b"x"})
+    with pytest.raises(FMUImportError, match=r"FMU 'clash.fmu': the archive entry "
+                                             r"'resources/data.txt' cannot be unzipped"):
+        UnpackedFMU(path)
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_two_variables_on_one_value_reference_are_refused(tmp_path, version):
+    if version == "2.0":
+        variables = ('<ScalarVariable name="u" valueReference="1" causality="input">'
+                     '<Real start="0"/></ScalarVariable>'
+                     '<ScalarVariable name="y" valueReference="1" causality="output">'
+                     '<Real/></ScalarVariable>')
+        structure = '<Outputs><Unknown index="2"/></Outputs>'
+    else:
+        variables = ('<Float64 name="u" valueReference="1" causality="input" start="0"/>'
+                     '<Float64 name="y" valueReference="1" causality="output"/>')
+        structure = '<Output valueReference="1"/>'
+    text = MINIMAL_MD.format(version=version).replace(
+        "<ModelVariables/>", f"<ModelVariables>{variables}</ModelVariables>").replace(
+        "<ModelStructure/>", f"<ModelStructure>{structure}</ModelStructure>")
+    path = _zip(tmp_path / "shared.fmu", {"modelDescription.xml": text.encode()})
+    with pytest.raises(FMUImportError, match=r"FMU 'shared.fmu': malformed "
+                                             r"modelDescription.xml: the variables 'u' \(input\) "
+                                             r"and 'y' \(output\) share the value reference 1"):
+        UnpackedFMU(path)
+
+
+def test_a_binary_that_fails_to_load_leaves_the_working_directory(tmp_path, oscillator_fmu,
+                                                                   monkeypatch):
+    """FMPy changes into the binary folder to load it; a failed load must not leave the
+    process in the (then removed) folder."""
+    path = tmp_path / "broken.fmu"
+    with zipfile.ZipFile(oscillator_fmu) as source, zipfile.ZipFile(path, "w") as target:
+        for info in source.infolist():
+            data = b"not a shared library" if info.filename.startswith("binaries/") else \
+                source.read(info)
+            target.writestr(info.filename, data)
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(FMUImportError, match="FMU 'broken.fmu': cannot be loaded"):
+        FMUComponent("osc", path)
+    assert Path.cwd() == tmp_path
+    FMUComponent("osc", oscillator_fmu).close()  # later imports still work

@@ -1,0 +1,310 @@
+"""Small FMUs written for the import tests, built at test time from `testfmu.c` and a model
+given here: the model's C code, its variables and its events.
+
+`build(model, fmi_version, directory)` writes ``modelDescription.xml`` for FMI 2.0 or 3.0,
+compiles the wrapper with the model into the platform's shared library (the FMI headers are
+FMPy's) and zips the FMU. The models (`MODELS`):
+
+- ``decay``: der(x) = -k x, x(0) = 1, x an output (the Dahlquist test equation);
+- ``vanderpol``: der(x0) = x1, der(x1) = mu (1 - x0^2) x1 - x0, (x0, x1)(0) = (2, 0), both
+  outputs;
+- ``ball``: bouncing ball, der(h) = v, der(v) = -g, event indicator h, at h <= 0 with v < 0
+  the speed is reversed and scaled by e;
+- ``staircase``: an Int32 output counter that steps by one at the time events t = 1, 2, ...,
+  and a continuous state that integrates it;
+- ``feedthrough``: Float32, Int32 and Boolean inputs fed to outputs of the same type, a
+  discrete Float64 input, and a state integrating the continuous input;
+- ``array``: FMI 3.0 only, a state vector x[3] with der(x) = -k x, as one array variable.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import fmpy
+
+HERE = Path(__file__).parent
+TYPES = {"Real": 0, "Float32": 1, "Int": 2, "Bool": 3}
+CAUSALITIES = {"parameter": 0, "input": 1, "output": 2, "local": 3, "independent": 4}
+
+
+@dataclass
+class Var:
+    name: str
+    type: str = "Real"
+    causality: str = "local"
+    variability: str = "continuous"
+    start: float | list[float] | None = None
+    initial: str | None = None
+    size: int = 1
+    derivative_of: str | None = None
+
+
+@dataclass
+class TestModel:
+    name: str
+    variables: list[Var]
+    states: list[str]
+    n_indicators: int = 0
+    compute: str = ""
+    indicators: str = ""
+    event: str = ""
+    initialize: str = ""
+    substep: float = 1e-3
+    fmi_versions: tuple[str, ...] = ("2.0", "3.0")
+    all_variables: list[Var] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.all_variables = [Var("time", causality="independent")] + self.variables
+
+
+def _layout(model: TestModel) -> dict[str, tuple[int, int]]:
+    """{name: (value reference, offset)}"""
+    out, offset = {}, 0
+    for vr, v in enumerate(model.all_variables):
+        out[v.name] = (vr, offset)
+        offset += v.size
+    return out
+
+
+def _code(model: TestModel, text: str) -> str:
+    layout = _layout(model)
+    text = re.sub(r"@(\w+)", lambda m: f"(v + {layout[m.group(1)][1]})", text)
+    return re.sub(r"\$(\w+)", lambda m: f"v[{layout[m.group(1)][1]}]", text)
+
+
+def _c_list(values: list) -> str:
+    return "{" + ", ".join(str(v) for v in values) + "}" if values else "{0}"
+
+
+def _header(model: TestModel, fmi_version: str) -> str:
+    layout = _layout(model)
+    variables = model.all_variables
+    starts: list[float] = []
+    for v in variables:
+        s = v.start if v.start is not None else 0.0
+        starts += list(s) if isinstance(s, list) else [float(s)] * v.size
+    state_offsets = []
+    for name in model.states:
+        vr, off = layout[name]
+        state_offsets += [off + i for i in range(model.all_variables[vr].size)]
+    derivative_offsets = []
+    for name in model.states:
+        der = next(v for v in variables if v.derivative_of == name)
+        off = layout[der.name][1]
+        derivative_offsets += [off + i for i in range(der.size)]
+    is_state = [int(v.name in model.states) for v in variables]
+    # FMI 2.0 has no Float32: such a variable is a Real there
+    types = [TYPES["Real" if v.type == "Float32" and fmi_version == "2.0" else v.type]
+             for v in variables]
+    lines = [
+        f"#define TF_FMI {fmi_version[0]}",
+        f'#define TF_TOKEN "{{{model.name}-test}}"',
+        f"#define TF_NV {len(starts)}",
+        f"#define TF_NVR {len(variables)}",
+        f"#define TF_NX {len(state_offsets)}",
+        f"#define TF_NZ {model.n_indicators}",
+        f"#define TF_SUBSTEP {model.substep!r}",
+        f"static const double tf_start[] = {_c_list(starts)};",
+        f"static const int tf_offset[] = {_c_list([layout[v.name][1] for v in variables])};",
+        f"static const int tf_size[] = {_c_list([v.size for v in variables])};",
+        f"static const int tf_type[] = {_c_list(types)};",
+        f"static const int tf_causality[] = "
+        f"{_c_list([CAUSALITIES[v.causality] for v in variables])};",
+        f"static const int tf_discrete[] = "
+        f"{_c_list([int(v.variability == 'discrete') for v in variables])};",
+        f"static const int tf_is_state[] = {_c_list(is_state)};",
+        f"static const int tf_state[] = {_c_list(state_offsets)};",
+        f"static const int tf_derivative[] = {_c_list(derivative_offsets)};",
+        "static const char *const tf_name[] = {"
+        + ", ".join(f'"{v.name}"' for v in variables) + "};",
+        f"#define TF_COMPUTE {{ {_code(model, model.compute)} }}",
+        f"#define TF_INDICATORS {{ {_code(model, model.indicators)} }}",
+        f"#define TF_EVENT {{ {_code(model, model.event)} }}",
+        f"#define TF_INITIALIZE {{ {_code(model, model.initialize)} }}",
+    ]
+    return "\n".join(line.replace("\n", " ") for line in lines) + "\n"
+
+
+def _start_text(v: Var, fmi3: bool) -> str:
+    if v.start is None:
+        return ""
+    values = v.start if isinstance(v.start, list) else [v.start]
+    if v.type == "Bool":
+        text = " ".join("true" if x else "false" for x in values)
+    elif v.type == "Int":
+        text = " ".join(str(int(x)) for x in values)
+    else:
+        text = " ".join(repr(float(x)) for x in values)
+    return f' start="{text}"'
+
+
+def _description(model: TestModel, fmi_version: str) -> str:
+    layout = _layout(model)
+    fmi3 = fmi_version == "3.0"
+    token = f"{{{model.name}-test}}"
+    ident = model.name
+    outputs = [v for v in model.all_variables if v.causality == "output"]
+    derivatives = [v for v in model.all_variables if v.derivative_of]
+    rows = []
+    if fmi3:
+        names = {"Real": "Float64", "Float32": "Float32", "Int": "Int32", "Bool": "Boolean"}
+        for v in model.all_variables:
+            attrs = (f'name="{v.name}" valueReference="{layout[v.name][0]}" '
+                     f'causality="{v.causality}" variability="{v.variability}"')
+            if v.initial:
+                attrs += f' initial="{v.initial}"'
+            if v.derivative_of:
+                attrs += f' derivative="{layout[v.derivative_of][0]}"'
+            attrs += _start_text(v, True)
+            inner = f'<Dimension start="{v.size}"/>' if v.size > 1 else ""
+            rows.append(f"<{names[v.type]} {attrs}>{inner}</{names[v.type]}>")
+        for i in range(model.n_indicators):
+            vr = len(model.all_variables) + i
+            rows.append(f'<Float64 name="indicator{i}" valueReference="{vr}" '
+                        f'causality="local" variability="continuous"/>')
+        structure = "".join(f'<Output valueReference="{layout[v.name][0]}"/>' for v in outputs)
+        structure += "".join(f'<ContinuousStateDerivative valueReference="{layout[v.name][0]}"/>'
+                             for v in derivatives)
+        structure += "".join(f'<EventIndicator valueReference="{len(model.all_variables) + i}"/>'
+                             for i in range(model.n_indicators))
+        return (f'<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="3.0" '
+                f'modelName="{model.name}" instantiationToken="{token}">'
+                f'<ModelExchange modelIdentifier="{ident}"/>'
+                f'<CoSimulation modelIdentifier="{ident}"/>'
+                f'<ModelVariables>{"".join(rows)}</ModelVariables>'
+                f'<ModelStructure>{structure}</ModelStructure></fmiModelDescription>\n')
+    names = {"Real": "Real", "Float32": "Real", "Int": "Integer", "Bool": "Boolean"}
+    index = {v.name: i + 1 for i, v in enumerate(model.all_variables)}
+    for v in model.all_variables:
+        attrs = (f'name="{v.name}" valueReference="{layout[v.name][0]}" '
+                 f'causality="{v.causality}" variability="{v.variability}"')
+        if v.initial:
+            attrs += f' initial="{v.initial}"'
+        inner = _start_text(v, False)
+        if v.derivative_of:
+            inner += f' derivative="{index[v.derivative_of]}"'
+        rows.append(f"<ScalarVariable {attrs}><{names[v.type]}{inner}/></ScalarVariable>")
+    structure = ""
+    if outputs:
+        structure += "<Outputs>" + "".join(f'<Unknown index="{index[v.name]}"/>'
+                                           for v in outputs) + "</Outputs>"
+    if derivatives:
+        structure += "<Derivatives>" + "".join(f'<Unknown index="{index[v.name]}"/>'
+                                               for v in derivatives) + "</Derivatives>"
+    return (f'<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="2.0" '
+            f'modelName="{model.name}" guid="{token}" '
+            f'numberOfEventIndicators="{model.n_indicators}">'
+            f'<ModelExchange modelIdentifier="{ident}"/>'
+            f'<CoSimulation modelIdentifier="{ident}" '
+            f'canHandleVariableCommunicationStepSize="true"/>'
+            f'<ModelVariables>{"".join(rows)}</ModelVariables>'
+            f'<ModelStructure>{structure}</ModelStructure></fmiModelDescription>\n')
+
+
+def _stubs(fmi_version: str, implemented: str) -> str:
+    """Every function FMPy loads that the wrapper does not define: returns an error."""
+    from fmpy import fmi2, fmi3
+
+    prefix = "fmi" + fmi_version[0]
+    classes = (fmi2.FMU2Model, fmi2.FMU2Slave) if fmi_version == "2.0" else \
+        (fmi3.FMU3Model, fmi3.FMU3Slave)
+    required = {n for cls in classes for n in dir(cls) if n.startswith(prefix)}
+    defined = set(re.findall(rf"\b({prefix}[A-Z]\w*)\s*\(", implemented))
+    defined |= set(re.findall(rf"TF_[GS]ET[23]\(({prefix}\w+)", implemented))
+    return "".join(f"int {name}(void) {{ return 3; }}\n" for name in sorted(required - defined))
+
+
+def build(model: TestModel, fmi_version: str, directory: Path) -> Path:
+    """Compile and zip `model` as an FMI `fmi_version` FMU in `directory`; returns its path."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        raise RuntimeError("building the test FMUs needs a C compiler")
+    work = directory / f"{model.name}_{fmi_version[0]}"
+    work.mkdir(parents=True, exist_ok=True)
+    source = (HERE / "testfmu.c").read_text()
+    (work / "model.h").write_text(_header(model, fmi_version))
+    (work / "stubs.c").write_text(_stubs(fmi_version, source))
+    platform = fmpy.platform if fmi_version == "2.0" else fmpy.platform_tuple
+    library = work / "fmu" / "binaries" / platform / f"{model.name}.so"
+    library.parent.mkdir(parents=True, exist_ok=True)
+    (work / "fmu" / "modelDescription.xml").write_text(_description(model, fmi_version))
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run([cc, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-o", str(library),
+                    "-I", str(work), "-I", str(headers), str(HERE / "testfmu.c"),
+                    str(work / "stubs.c"), "-lm"], check=True, capture_output=True, text=True)
+    path = directory / f"{model.name}_fmi{fmi_version[0]}.fmu"
+    with zipfile.ZipFile(path, "w") as archive:
+        for file in sorted((work / "fmu").rglob("*")):
+            if file.is_file():
+                archive.write(file, file.relative_to(work / "fmu").as_posix())
+    return path
+
+
+MODELS = {
+    "decay": TestModel(
+        "decay",
+        [Var("x", causality="output", start=1.0, initial="exact"),
+         Var("der(x)", derivative_of="x"),
+         Var("k", causality="parameter", variability="fixed", start=1.0)],
+        states=["x"], compute="$der(x) = -$k * $x;".replace("$der(x)", "v[2]")),
+    "vanderpol": TestModel(
+        "vanderpol",
+        [Var("x0", causality="output", start=2.0, initial="exact"),
+         Var("der(x0)", derivative_of="x0"),
+         Var("x1", causality="output", start=0.0, initial="exact"),
+         Var("der(x1)", derivative_of="x1"),
+         Var("mu", causality="parameter", variability="fixed", start=1.0)],
+        states=["x0", "x1"],
+        compute="v[2] = v[3]; v[4] = v[5] * (1 - v[1] * v[1]) * v[3] - v[1];"),
+    "ball": TestModel(
+        "ball",
+        [Var("h", causality="output", start=1.0, initial="exact"),
+         Var("der(h)", derivative_of="h"),
+         Var("v", causality="output", start=0.0, initial="exact"),
+         Var("der(v)", derivative_of="v"),
+         Var("g", causality="parameter", variability="fixed", start=9.81),
+         Var("e", causality="parameter", variability="fixed", start=0.7)],
+        states=["h", "v"], n_indicators=1,
+        compute="v[2] = v[3]; v[4] = -v[5];",
+        indicators="z[0] = v[1];",
+        event="if (v[1] <= 0.0 && v[3] < 0.0) { v[3] = -v[6] * v[3]; }"),
+    "staircase": TestModel(
+        "staircase",
+        [Var("counter", type="Int", causality="output", variability="discrete", start=0,
+             initial="exact"),
+         Var("area", causality="output", start=0.0, initial="exact"),
+         Var("der(area)", derivative_of="area")],
+        states=["area"],
+        compute="v[3] = v[1];",
+        initialize="c->next_defined = 1; c->next_time = floor(c->t) + 1.0;",
+        event="if (c->t >= c->next_time - 1e-9) { v[1] += 1.0; c->next_time += 1.0; }"),
+    "feedthrough": TestModel(
+        "feedthrough",
+        [Var("u_float32", type="Float32", causality="input", start=0.0),
+         Var("y_float32", type="Float32", causality="output"),
+         Var("u_int", type="Int", causality="input", variability="discrete", start=0),
+         Var("y_int", type="Int", causality="output", variability="discrete"),
+         Var("u_bool", type="Bool", causality="input", variability="discrete", start=0),
+         Var("y_bool", type="Bool", causality="output", variability="discrete"),
+         Var("u_discrete", causality="input", variability="discrete", start=0.0),
+         Var("y_discrete", causality="output", variability="discrete"),
+         Var("u", causality="input", start=0.0),
+         Var("x", causality="output", start=0.0, initial="exact"),
+         Var("der(x)", derivative_of="x")],
+        states=["x"],
+        compute="v[2] = v[1]; v[4] = v[3]; v[6] = v[5]; v[8] = v[7];"
+                "v[11] = v[9] + v[7];"),
+    "array": TestModel(
+        "array",
+        [Var("x", causality="output", start=[1.0, 2.0, 3.0], initial="exact", size=3),
+         Var("der(x)", derivative_of="x", size=3),
+         Var("k", causality="parameter", variability="fixed", start=1.0)],
+        states=["x"], fmi_versions=("3.0",),
+        compute="for (int i = 0; i < 3; i++) (v + 4)[i] = -v[7] * (v + 1)[i];"),
+}
