@@ -16,6 +16,7 @@ from .errors import (
     SimulationError,
     StructuralError,
 )
+from .events import EventSource, simulate_with_events  # registers with simulate
 from .flatten import flatten
 from .linearize import LinearModel, linearize
 from .model import Model, compile
@@ -26,9 +27,10 @@ from .steady_state import SteadyState, SteadyStateError, steady_state
 __version__ = "0.1.0"
 
 __all__ = [
-    "Component", "ConnectError", "Flange", "HydraulicPort", "HydrocompError",
+    "Component", "ConnectError", "EventSource", "Flange", "HydraulicPort", "HydrocompError",
     "InitializationError", "IntegrationFallbackWarning", "LinearModel", "Model", "Parameter",
     "ParameterError", "Port", "RealInput", "RealOutput", "SimulationError",
     "SimulationResult", "SteadyState", "SteadyStateError", "StructuralError", "System",
-    "TimeTable", "compile", "der", "flatten", "linearize", "simulate", "steady_state", "time",
+    "TimeTable", "compile", "der", "flatten", "linearize", "simulate", "simulate_with_events",
+    "steady_state", "time",
 ]

@@ -400,6 +400,18 @@ def consistent_algebraics(model: Model, x0: np.ndarray, u0: np.ndarray, table0: 
         ) from None
 
 
+# `hydrocomp.events` registers (declares_events(system), simulate_with_events): systems
+# whose components declare events are integrated piecewise between them.
+_EVENT_SIMULATOR: tuple[Callable[[Any], bool], Callable[..., Any]] | None = None
+
+
+def register_event_simulator(declares_events: Callable[[Any], bool],
+                             simulator: Callable[..., Any]) -> None:
+    """Install the event-aware simulator (called by `hydrocomp.events`)."""
+    global _EVENT_SIMULATOR
+    _EVENT_SIMULATOR = (declares_events, simulator)
+
+
 def simulate(system: Model | Component, t_end: float | None = None, *,
              t: Sequence[float] | None = None, dt: float | None = None, t_start: float = 0.0,
              inputs: Mapping[str, InputSpec] | None = None,
@@ -434,6 +446,10 @@ def simulate(system: Model | Component, t_end: float | None = None, *,
             reached and the result up to that time.
         InitializationError: no consistent algebraic start values were found.
     """
+    if _EVENT_SIMULATOR is not None and _EVENT_SIMULATOR[0](system):
+        return _EVENT_SIMULATOR[1](system, t_end, t=t, dt=dt, t_start=t_start, inputs=inputs,
+                                   parameters=parameters, initial=initial, rtol=rtol,
+                                   atol=atol)
     model = _as_model(system)
     inputs, initial = check_simulate_arguments(
         model, t_end=t_end, t=t, dt=dt, t_start=t_start, inputs=inputs, parameters=parameters,

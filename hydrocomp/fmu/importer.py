@@ -37,6 +37,7 @@ this module holds the component and re-exports their public names.
 
 from __future__ import annotations
 
+import ctypes
 import math
 import os
 from collections.abc import Callable, Mapping
@@ -46,13 +47,14 @@ import casadi as ca
 import numpy as np
 
 from ..component import Component, Parameter, der, time
+from ..events import EventSource
 from ..ports import HydraulicPort, RealOutput
 from .archive import FMUImportError, extract_fmu
 from .callback import FmuCallback, dependency_pattern, keep_alive
 from .description import SUPPORTED_VERSIONS as SUPPORTED_VERSIONS
 from .description import FMUSignal, UnpackedFMU
 from .instance import FMULog as FMULog
-from .instance import ModelExchange
+from .instance import ModelExchange, event_iteration
 from .instance import call_error as call_error
 from .instance import free_instance as free_instance
 from .instance import instantiate as instantiate
@@ -145,23 +147,35 @@ class FMUComponent(Component):
         # the states' start values are the FMU's own, after its initialization mode (states
         # without a start value, or computed from parameters, included)
         object.__setattr__(self, "state_starts", me.start_states(p0))
-        self._check_events(fmu, me)
         self._check_evaluation(fmu, me.evaluate, self.state_starts, p0)
+        self._check_events(fmu, me)
         keep_alive(function, fmu)
         object.__setattr__(self, "function", function)
 
     @staticmethod
     def _check_events(fmu: UnpackedFMU, me: ModelExchange) -> None:
-        """The kernel integrates the FMU's equations as one smooth ODE: an FMU with state or
-        time events would be integrated straight through them, so it is refused."""
+        """An FMU with state, time or step events is evaluated only while the kernel's
+        event loop drives it (`hydrocomp.events`); elsewhere it refuses, rather than being
+        integrated straight through its events."""
         problems = []
         if fmu.n_event_indicators:
             problems.append(f"{fmu.n_event_indicators} event indicator(s) (state events)")
         if me.next_event_time is not None:
             problems.append(f"a time event at t = {me.next_event_time:g} s")
-        if problems:
-            raise fmu.error(f"has {' and '.join(problems)}; hydrocomp's import integrates an "
-                            f"FMU as a smooth ODE and would step over its events")
+        if fmu.needs_completed_integrator_step():
+            problems.append("step events (it needs CompletedIntegratorStep)")
+        me.events = " and ".join(problems) or None
+
+    def event_source(self) -> EventSource | None:
+        """The FMU's events for `hydrocomp.events` (None for an FMU without events)."""
+        me = self.function.me
+        if me.events is None:
+            return None
+        source = getattr(self, "_event_source", None)
+        if source is None:
+            source = _FMUEvents(self)
+            object.__setattr__(self, "_event_source", source)
+        return source
 
     @staticmethod
     def _check_evaluation(fmu: UnpackedFMU, evaluate: Callable[..., np.ndarray],
@@ -261,3 +275,85 @@ class FMUComponent(Component):
         if me is not None:
             me.free()
         self.fmu.close()
+
+
+class _FMUEvents(EventSource):
+    """State, time and step events of an imported model-exchange FMU, driven by the kernel's
+    event loop through the FMI event iteration."""
+
+    def __init__(self, component: FMUComponent) -> None:
+        fmu = component.fmu
+        bound_inputs, _ = component._bound
+        path = component.path
+        self.me: ModelExchange = component.function.me
+        self.fmu = fmu
+        self.state_names = [f"{path}.{s.name}" for s in fmu.states]
+        self.input_names = [f"{path}.{bound_inputs[v.name]}.q" if v.name in bound_inputs
+                            else f"{path}.{v.name}" for v in fmu.inputs]
+        self.parameter_names = [f"{path}.{v.name}" for v in fmu.parameters]
+        self.n_indicators = fmu.n_event_indicators
+        self.needs_step = fmu.needs_completed_integrator_step()
+        self._z = (ctypes.c_double * max(self.n_indicators, 1))()
+        self._x = (ctypes.c_double * max(len(fmu.states), 1))()
+
+    @property
+    def active(self) -> bool:
+        return self.me.events_driven
+
+    @active.setter
+    def active(self, value: bool) -> None:
+        self.me.events_driven = value
+
+    def _call(self, doing: str, t: float, action: Callable[[], Any]) -> Any:
+        try:
+            return action()
+        except FMUImportError:
+            raise
+        except Exception as error:
+            self.me._key = None
+            raise call_error(self.fmu, f"{doing} at t = {t:.17g} s", error, self.me.log) \
+                from None
+
+    def start(self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+        self.me._initialize(p, u)  # a fresh instance: discrete states at their start
+        self.next_time = self.me.next_event_time
+        return x
+
+    def indicators(self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+        if not self.n_indicators:
+            return np.zeros(0)
+
+        def read() -> np.ndarray:
+            self.me._prepare(t, x, u, p)
+            self.me.instance.getEventIndicators(self._z, self.n_indicators)
+            return np.array(list(self._z)[: self.n_indicators])
+
+        return self._call("getting the event indicators", t, read)
+
+    def event(self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray
+              ) -> tuple[np.ndarray, bool]:
+        me = self.me
+
+        def iterate() -> tuple[np.ndarray, bool]:
+            me._prepare(t, x, u, p)
+            me.instance.enterEventMode()
+            terminate, self.next_time = event_iteration(me.instance, me.fmi3)
+            me.instance.enterContinuousTimeMode()
+            me._key = None  # discrete states changed: cached evaluations are stale
+            n = len(x)
+            if n:
+                me.instance.getContinuousStates(self._x, n)
+            return np.array(list(self._x)[:n], dtype=float), terminate
+
+        return self._call("the event iteration", t, iterate)
+
+    def completed_step(self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> bool:
+        if not self.needs_step:
+            return False
+
+        def completed() -> bool:
+            self.me._prepare(t, x, u, p)
+            enter, _ = self.me.instance.completedIntegratorStep()
+            return bool(enter)
+
+        return self._call("completedIntegratorStep", t, completed)

@@ -198,7 +198,9 @@ class ModelExchange:
         self.x_start: np.ndarray = np.array([0.0 if s.start is None else s.start
                                              for s in fmu.states])
         self.next_event_time: float | None = None
-        self.mode = "none"
+        # what events the FMU has (None: none), and whether the kernel's event loop drives it
+        self.events: str | None = None
+        self.events_driven = False
         continuous = [k for k, s in enumerate(inputs) if not s.discrete]
         discrete = [k for k, s in enumerate(inputs) if s.discrete]
         self._u_continuous = np.array(continuous, dtype=int)
@@ -240,7 +242,6 @@ class ModelExchange:
             if terminate:
                 raise RuntimeError("the FMU asked to terminate during initialization")
             inst.enterContinuousTimeMode()
-            self.mode = "continuous"
             if self.nx:
                 inst.getContinuousStates(self._x, self.nx)
                 self.x_start = np.array(list(self._x)[: self.nx], dtype=float)
@@ -289,6 +290,11 @@ class ModelExchange:
 
     def evaluate(self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
         """``[der(x); y]`` at the given point."""
+        if self.events is not None and not self.events_driven:
+            raise self.fmu.error(
+                f"has {self.events}; it can only be simulated by hydrocomp.simulate of the "
+                f"System that contains it (the event loop of hydrocomp.events), not as a "
+                f"smooth ODE (a compiled Model, linearize, cross_check, an export)")
         key = np.concatenate([[t], x, u, p]).tobytes()
         if key == self._key and self._value is not None:
             return self._value

@@ -102,15 +102,53 @@ def test_all_variable_types_are_exchanged(test_fmu, fmi_version):
     assert res["f.x"][-1] == pytest.approx(2.0 * (0.5 + 1.5), rel=1e-6)
 
 
+def _bounce_times(n: int, h0: float = 1.0, g: float = 9.81, e: float = 0.7) -> list[float]:
+    """t1 = sqrt(2 h0 / g), then t_{k+1} = t_k + 2 e^k v1 / g with v1 = sqrt(2 g h0)."""
+    v1 = math.sqrt(2 * g * h0)
+    times = [math.sqrt(2 * h0 / g)]
+    for k in range(1, n):
+        times.append(times[-1] + 2 * e**k * v1 / g)
+    return times
+
+
 @pytest.mark.parametrize("fmi_version", VERSIONS)
-@pytest.mark.parametrize(("name", "problem"), [
-    ("ball", r"has 1 event indicator\(s\) \(state events\)"),
-    ("staircase", r"has a time event at t = 1 s"),
-])
-def test_fmus_with_events_are_refused_by_the_smooth_import(test_fmu, fmi_version, name,
-                                                           problem):
-    with pytest.raises(FMUImportError, match=problem):
-        FMUComponent("f", test_fmu(name, fmi_version))
+def test_imported_bouncing_ball_bounces_at_the_analytic_times(test_fmu, fmi_version):
+    res = simulate(_imported(test_fmu("ball", fmi_version)), 1.6, dt=0.1, rtol=1e-10,
+                   atol=1e-12)
+    # the falling crossings (the FMU also reports the rising one just after each bounce)
+    bounces = []
+    for t, kind in res.stats["events"]:
+        if kind == "state" and (not bounces or t - bounces[-1] > 1e-3):
+            bounces.append(t)
+    expected = _bounce_times(3)
+    assert len(bounces) == 3
+    assert np.max(np.abs(np.array(bounces) - expected)) < 1e-6
+    assert np.max(np.abs(res["f.h"] - _ball(res.t))) < 1e-6
+    assert np.min(res["f.h"]) > -1e-6  # never through the floor
+
+
+@pytest.mark.parametrize("fmi_version", VERSIONS)
+def test_imported_staircase_steps_at_its_time_events(test_fmu, fmi_version):
+    res = simulate(_imported(test_fmu("staircase", fmi_version)), 3.5, dt=0.25)
+    assert [t for t, kind in res.stats["events"] if kind == "time"] == [1.0, 2.0, 3.0]
+    assert np.array_equal(res["f.counter"], np.floor(res.t))
+    # area = integral of the counter
+    area = np.array([sum(min(max(t - k, 0.0), 1.0) * k for k in range(4)) for t in res.t])
+    assert np.max(np.abs(res["f.area"] - area)) < 1e-6
+
+
+@pytest.mark.parametrize("fmi_version", VERSIONS)
+def test_an_fmu_with_events_refuses_the_smooth_path(test_fmu, fmi_version):
+    """A compiled Model has lost its components' events: integrating it would step over
+    them, so the FMU refuses to be evaluated."""
+    model = _imported(test_fmu("ball", fmi_version)).compile()
+    with pytest.raises(HydrocompError, match="integration failed"):
+        simulate(model, 1.0)
+    with pytest.raises(FMUImportError, match=r"has 1 event indicator\(s\) \(state events\); "
+                                             r"it can only be simulated by hydrocomp.simulate"):
+        model.observe_function  # noqa: B018  (building is fine, evaluating is not)
+        FMUComponent("g", test_fmu("ball", fmi_version)).function.me.evaluate(
+            0.0, np.array([1.0, 0.0]), np.zeros(0), np.array([9.81, 0.7]))
 
 
 def test_fmi3_arrays_are_refused_naming_the_variable(test_fmu):
