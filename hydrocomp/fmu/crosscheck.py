@@ -219,16 +219,35 @@ def cross_check(model: Any, fmu_path: str | os.PathLike[str],
         except Exception as error:
             raise fmu.error(f"simulation with FMPy failed: {error}") from None
         label, version = fmu.label, fmu.fmi_version
+        fmu_inputs = list(fmu.inputs)
+        # outputs with the inputs they depend on (None: undeclared, so possibly all)
+        outputs = {v.name for v in fmu.outputs}
+        feedthrough = {n: fmu.dependencies(n) for n in names if n in outputs}
     times = np.asarray(result["time"], dtype=float)
     keep = np.concatenate([np.diff(times) > 0, [True]])  # last value at event instants
     times = times[keep]
     report = CrossCheckReport(model=model.name, fmu=label, interface=interface,
                               fmi_version=version, t_end=float(t_end), dt=float(dt),
                               rtol=float(rtol), atol=float(atol))
+    # Co-simulation records an output at t_k after the step that ended there, computed with
+    # the input of that step; the model's output at t_k has the input from t_k on. Where an
+    # input jumps at t_k, an output fed through from the inputs differs by the jump on the
+    # CS side only: those samples are not compared (ME evaluates both sides at t_k).
+    jumps = np.zeros(grid.size, dtype=bool)
+    if interface == "cs":
+        for k, t in enumerate(grid):
+            jumps[k] = any(_sides(spec, float(t), k == 0)[0] != _sides(spec, float(t), k == 0)[1]
+                           for spec in inputs.values()
+                           if isinstance(spec, TimeTable) or callable(spec))
+    input_names = set(inputs) | {v.name for v in fmu_inputs}
     for n in names:
         fmu_values = np.interp(grid, times, np.asarray(result[n], dtype=float)[keep])
-        report.signals[n] = _deviation(n, reference.units.get(n, ""), grid, reference[n],
-                                       fmu_values, rtol, atol)
+        fed = n in feedthrough and (feedthrough[n] is None
+                                    or bool(input_names & set(feedthrough[n])))
+        compared = ~jumps if fed else np.ones(grid.size, dtype=bool)
+        report.signals[n] = _deviation(n, reference.units.get(n, ""), grid[compared],
+                                       reference[n][compared], fmu_values[compared], rtol,
+                                       atol)
     if out is not None:
         directory = Path(out)
         directory.mkdir(parents=True, exist_ok=True)

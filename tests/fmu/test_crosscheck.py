@@ -93,3 +93,18 @@ def test_time_varying_inputs_and_tolerances(swing, fmus):
                         names=["hose.p"], rtol=1e-3)
     assert loose.passed and list(loose.signals) == ["hose.p"]
     assert math.isfinite(loose.signals["hose.p"].max_abs)
+
+
+def test_co_simulation_outputs_fed_through_are_not_compared_at_input_steps(swing, fmus):
+    """A held load-torque step at t = 1 s: co-simulation records the outputs at t = 1 with
+    the torque before the step (the step that ended there), the model with the torque after
+    it. An output the torque feeds through differs by the jump at that instant only, which
+    is no deviation of the FMU; everything else is compared as before."""
+    torque = TimeTable([0.0, 1.0, 2.0], [0.0, 800.0, 800.0], interpolation="hold")
+    fed = [n for n in swing.output_names if "load" in n or "torque" in n]
+    assert fed, swing.output_names
+    report = cross_check(swing, fmus["good"], {"pump.swash_fraction": 0.8,
+                                               "load.torque_input": torque},
+                         t_end=2.0, dt=0.01, interface="cs", initial={"hose.p": 1e7})
+    assert report.passed, report.summary()
+    assert max(s.max_relative for s in report.signals.values()) < 1e-3
