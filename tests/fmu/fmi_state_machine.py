@@ -131,7 +131,9 @@ TABLE_2: dict[str, tuple[frozenset[str], frozenset[str], str]] = {
 # FMI 3.0 (error = Terminated, see the module docstring)
 
 _ANY3 = ALL
-_GET3 = _s("initialization", "event", "continuous", "step", "terminated", "error")
+# Instantiated: "get variable start values" (the state's table in section 2.3)
+_GET3 = ALL
+_DERIVATIVES3 = _s("initialization", "event", "continuous", "step", "terminated", "error")
 _SET3 = _s("instantiated", "initialization", "event", "continuous", "step")
 _SET3_DISCRETE = _s("instantiated", "initialization", "event", "step")
 _ME_EVAL3 = _s("initialization", "event", "continuous", "terminated", "error")
@@ -153,15 +155,15 @@ TABLE_3: dict[str, tuple[frozenset[str], frozenset[str], str]] = {
     **{f"fmi3Set{t}": (_BOTH, _SET3_DISCRETE, "OK") for t in (
         "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", "Boolean",
         "String", "Binary")},
-    "fmi3GetNumberOfVariableDependencies": (_BOTH, _GET3, "OK"),
-    "fmi3GetVariableDependencies": (_BOTH, _GET3, "OK"),
+    "fmi3GetNumberOfVariableDependencies": (_BOTH, _DERIVATIVES3, "OK"),
+    "fmi3GetVariableDependencies": (_BOTH, _DERIVATIVES3, "OK"),
     "fmi3GetFMUState": (_BOTH, _ANY3, "OK"),
     "fmi3SetFMUState": (_BOTH, _ANY3, "OK"),
     "fmi3FreeFMUState": (_BOTH, _ANY3, "OK"),
     "fmi3SerializedFMUStateSize": (_BOTH, _ANY3, "OK"),
     "fmi3SerializeFMUState": (_BOTH, _ANY3, "OK"),
     "fmi3DeserializeFMUState": (_BOTH, _ANY3, "OK"),
-    "fmi3GetDirectionalDerivative": (_BOTH, _GET3, "OK"),
+    "fmi3GetDirectionalDerivative": (_BOTH, _DERIVATIVES3, "OK"),
     # declared absent: adjoint derivatives (providesAdjointDerivatives = false), structural
     # parameters (Configuration Mode must not be entered without them), evaluate-discrete-
     # states (providesEvaluateDiscreteStates = false), scheduled execution
@@ -295,7 +297,7 @@ class Driver:
 
     def expect(self, status: int, wanted: int = 0) -> None:
         if status != wanted:
-            raise _Unreachable
+            raise _UnreachableError
 
     def enter_initialization(self) -> None:
         if self.version == "2.0":
@@ -526,8 +528,8 @@ class Driver:
         return state, data.raw
 
 
-class _Unreachable(Exception):
-    pass
+class _UnreachableError(Exception):
+    """A call on the way into the state did not answer as the standard prescribes."""
 
 
 UNREACHABLE = 200
@@ -555,7 +557,7 @@ def measure(spec: dict) -> dict[str, dict[str, str]]:
                 try:
                     signal.alarm(10)
                     code = _cell(spec, state, function)
-                except _Unreachable:
+                except _UnreachableError:
                     code = UNREACHABLE
                 except BaseException:  # noqa: BLE001 - any failure of the driver itself
                     code = 202

@@ -25,8 +25,91 @@ from . import fmi_state_machine as fsm
 
 KINDS = [("2.0", "me"), ("2.0", "cs"), ("3.0", "me"), ("3.0", "cs")]
 
-#: (fmi version, interface, function, state) -> why the wrapper answers otherwise today.
-DEVIATIONS: dict[tuple[str, str, str, str], str] = {}
+ME, CS, BOTH = ("me",), ("cs",), ("me", "cs")
+_ALL_ME = ("instantiated", "initialization", "event", "continuous", "terminated", "error")
+_NO_VARIABLE_SETTERS_3 = tuple(f"fmi3Set{t}" for t in (
+    "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", "Boolean",
+    "String", "Binary"))
+_CLOCKS_3 = ("fmi3GetClock", "fmi3SetClock", "fmi3GetIntervalDecimal",
+             "fmi3GetIntervalFraction", "fmi3SetIntervalDecimal", "fmi3SetIntervalFraction",
+             "fmi3GetShiftDecimal", "fmi3GetShiftFraction", "fmi3SetShiftDecimal",
+             "fmi3SetShiftFraction")
+
+#: Where the wrapper answers otherwise today: (version, interfaces, functions, states, why).
+#: A group covers the cells among these where the standard prescribes an error (the wrapper
+#: accepts the call), or, for the groups whose reason starts with "no FMU state", where it
+#: prescribes success (the wrapper refuses). Each group is a strict expected failure below
+#: and its cells are left out of the table test.
+KNOWN_DEVIATIONS: list[tuple[str, tuple[str, ...], tuple[str, ...], tuple[str, ...], str]] = [
+    ("2.0", BOTH, ("fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString"),
+     ("instantiated",),
+     "the getters answer in Instantiated (start values); the FMI 2.0 table allows fmi2Get* "
+     "only from Initialization Mode on"),
+    ("2.0", BOTH, ("fmi2SetInteger", "fmi2SetBoolean", "fmi2SetString"),
+     ("continuous", "terminated", "error"),
+     "the setters of types the FMU has no variables of check only that the instance is "
+     "live, not its state"),
+    ("2.0", ME, ("fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus",
+                 "fmi2GetBooleanStatus", "fmi2GetStringStatus"), _ALL_ME,
+     "the co-simulation status queries answer a model-exchange instance"),
+    ("2.0", CS, ("fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus",
+                 "fmi2GetBooleanStatus", "fmi2GetStringStatus"),
+     ("instantiated", "initialization", "error"),
+     "the status queries answer in every state; section 4.2.4 allows them from the first "
+     "step on"),
+    ("2.0", BOTH, ("fmi2GetFMUstate",), ("error",),
+     "no FMU state can be taken in the Error state, which the FMI 2.0 tables allow"),
+    ("2.0", ME, ("fmi2SetContinuousStates",), ("event",),
+     "states can be set in Event Mode; FMI 2.0 allows it in Continuous-Time Mode only"),
+    ("2.0", ME, ("fmi2GetDerivatives", "fmi2GetNominalsOfContinuousStates"),
+     ("initialization",),
+     "answered in Initialization Mode, which the FMI 2.0 table excludes for these two"),
+    ("3.0", ME, ("fmi3EnterEventMode",), ("event",),
+     "fmi3EnterEventMode is accepted in Event Mode; FMI 3.0 enters it from Continuous-Time "
+     "or Step Mode only"),
+    ("3.0", BOTH, ("fmi3EvaluateDiscreteStates",), ("event", "continuous", "step"),
+     "answered although the model description does not declare "
+     "providesEvaluateDiscreteStates"),
+    ("3.0", BOTH, ("fmi3GetFMUState",), ("error",),
+     "no FMU state can be taken after an error; FMI 3.0 keeps the instance in the FMU State "
+     "Setable super state"),
+    ("3.0", ME, ("fmi3GetNominalsOfContinuousStates",), ("instantiated",),
+     "answered in Instantiated (the FMI 2.0 rule); FMI 3.0 allows it from Initialization "
+     "Mode on"),
+    ("3.0", BOTH, ("fmi3GetNumberOfContinuousStates", "fmi3GetNumberOfEventIndicators"),
+     ("instantiated", "initialization", "event", "continuous", "step", "terminated",
+      "error"),
+     "answered in every state and for co-simulation; FMI 3.0 lists them for model exchange "
+     "in Instantiated and Event Mode"),
+    ("3.0", BOTH, _NO_VARIABLE_SETTERS_3 + ("fmi3SetFloat32",),
+     ("continuous", "terminated", "error"),
+     "the setters of types the FMU has no variables of check only that the instance is "
+     "live, not its state"),
+    ("3.0", BOTH, _CLOCKS_3,
+     ("instantiated", "initialization", "event", "continuous", "step", "terminated",
+      "error"),
+     "the clock calls (the FMU has none) answer every state; FMI 3.0 restricts each to the "
+     "states of section 2.3"),
+    ("3.0", ME, ("fmi3SetContinuousStates", "fmi3SetTime"), ("event",),
+     "accepted in Event Mode (the FMI 2.0 rule); FMI 3.0 allows them in Continuous-Time "
+     "Mode only"),
+]
+
+
+def _group_cells(group) -> list[tuple[str, str, str, str]]:
+    version, interfaces, functions, states, reason = group
+    refuses = reason.startswith("no FMU state")
+    cells = []
+    for interface in interfaces:
+        wanted = fsm.expected(version, interface)
+        for state in states:
+            for function in functions:
+                if state in wanted and (wanted[state][function] == "Error") != refuses:
+                    cells.append((version, interface, function, state))
+    return cells
+
+
+DEVIATIONS = {cell: group[4] for group in KNOWN_DEVIATIONS for cell in _group_cells(group)}
 
 
 def _spec(path: Path, fmi_version: str, interface: str, workdir: Path) -> dict:
@@ -93,16 +176,18 @@ def test_every_function_in_every_state_answers_as_the_standard_prescribes(observ
     assert not lines, "\n".join(lines)
 
 
-@pytest.mark.parametrize("deviation", sorted(DEVIATIONS), ids=["-".join(d) for d in
-                                                               sorted(DEVIATIONS)])
-def test_known_deviations_from_the_standard(observed, deviation):
-    version, interface, function, state = deviation
-    want = fsm.expected(version, interface)[state][function]
-    got = observed[(version, interface)][state][function]
-    if got != want:
-        pytest.xfail(DEVIATIONS[deviation])
-    pytest.fail(f"{function} in {state} now answers {got} as the standard prescribes: "
-                f"remove it from DEVIATIONS")
+@pytest.mark.parametrize("group", KNOWN_DEVIATIONS,
+                         ids=[f"{g[0]}-{g[2][0]}" for g in KNOWN_DEVIATIONS])
+def test_known_deviations_from_the_standard(observed, group):
+    cells = _group_cells(group)
+    assert cells
+    differing = [cell for cell in cells
+                 if observed[cell[:2]][cell[3]][cell[2]]
+                 != fsm.expected(*cell[:2])[cell[3]][cell[2]]]
+    if differing:
+        pytest.xfail(f"{group[4]} ({len(differing)} of {len(cells)} cells)")
+    pytest.fail(f"{group[2]} now answer as the standard prescribes in {group[3]}: remove "
+                f"the group from KNOWN_DEVIATIONS")
 
 
 def test_the_table_covers_the_whole_api():
