@@ -227,7 +227,9 @@ class TimeTable:
         if self.times.size == 1:
             return ca.SX(self.values[0])
         if self.interpolation == "linear":
-            return ca.pw_lin(t, ca.DM(self.times), ca.DM(self.values))
+            # pw_lin extrapolates beyond the ends; the table holds its end values there
+            t_in = ca.fmin(ca.fmax(t, self.times[0]), self.times[-1])
+            return ca.pw_lin(t_in, ca.DM(self.times), ca.DM(self.values))
         expr = ca.SX(self.values[0])
         for k in range(1, self.times.size):
             expr = ca.if_else(t >= self.times[k], self.values[k], expr)
