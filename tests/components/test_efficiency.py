@@ -1,4 +1,4 @@
-"""Efficiency laws: MODEL.md section 3 check values, regularization, tables and fitting."""
+"""Efficiency laws: docs/model.md §3 worked values, regularization, tables and fitting."""
 
 from __future__ import annotations
 
@@ -56,7 +56,7 @@ def test_motor_torque_efficiency_fig_14():
     k = int(np.argmax(eta))
     assert eta[k] == pytest.approx(0.954, abs=1e-3)
     assert rpm[k] == pytest.approx(1700, abs=100)
-    # Low-speed validity note of MODEL.md: motor eta_v about 0.45 at 100 rpm.
+    # Low-speed validity note of docs/model.md §3: motor eta_v about 0.45 at 100 rpm.
     assert THESIS_MOTOR_LAW.volumetric(25e6, 100 * RPM, MU, 1.0) == pytest.approx(0.45, abs=0.01)
 
 

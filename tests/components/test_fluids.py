@@ -1,4 +1,4 @@
-"""Oil properties against MODEL.md section 1 and their own closed forms."""
+"""Oil properties against docs/model.md §1 and their own closed forms."""
 
 from __future__ import annotations
 
@@ -25,11 +25,12 @@ K0, M = 1.56e9, 5.6
 E, NU, DO, DI = 5.9e9, 0.47, 0.0498, 0.0318
 
 
-def test_check_values_of_model_section_1():
+def test_worked_values_of_docs_model_section_1():
+    # the values worked by hand in docs/model.md §1 (eqs 2.11-2.13)
     beta_c = hose_wall_bulk_modulus(E, NU, DO, DI)
-    assert beta_c == pytest.approx(1036e6, rel=5e-3)
-    assert effective_bulk_modulus(0.0, K0, M, beta_c) == pytest.approx(622e6, rel=5e-3)
-    assert liquid_bulk_modulus(35e6, K0, M) == pytest.approx(1937e6, rel=5e-3)
+    assert beta_c == pytest.approx(1036.2e6, rel=5e-5)
+    assert effective_bulk_modulus(0.0, K0, M, beta_c) == pytest.approx(622.6e6, rel=5e-5)
+    assert liquid_bulk_modulus(35e6, K0, M) == pytest.approx(1937.2e6, rel=5e-5)
 
 
 def test_tangent_modulus_is_consistent_with_the_secant_density_law():

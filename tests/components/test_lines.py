@@ -21,7 +21,7 @@ from hydrocomp.components import (
     Tank,
     Volume,
 )
-from hydrocomp.components.fluids import hose_wall_bulk_modulus, liquid_density
+from hydrocomp.components.fluids import liquid_density
 
 K0, M = 1.56e9, 5.6
 Q_MAX = 140e-6 * 2000 / 60
@@ -52,7 +52,10 @@ def test_hose_fills_with_liquid_and_wall_compliance():
     hose = Hose("hose")
     volume = math.pi / 4 * 0.0318 ** 2 * 2.7432
     assert volume == pytest.approx(2.18e-3, rel=5e-3)
-    beta_c = hose_wall_bulk_modulus(5.9e9, 0.47, 0.0498, 0.0318)
+    # eq 2.13 by hand (docs/model.md §1): 1/beta_c = (2/E) ((Do^2 + di^2)/(Do^2 - di^2) + nu)
+    Do, di = 0.0498, 0.0318
+    beta_c = 5.9e9 / (2 * ((Do**2 + di**2) / (Do**2 - di**2) + 0.47))
+    assert beta_c == pytest.approx(1036.19e6, rel=1e-5)
     res = simulate(filled(hose, q), 1.0, dt=0.1, rtol=1e-10, atol=1e-10)
     for t, p in zip(res.t[1:], res["hose.p"][1:]):
         exact = brentq(lambda P, t=t: math.log(liquid_density(P, 1.0, K0, M)) + P / beta_c

@@ -1,5 +1,5 @@
-"""Pumps and motors: closed forms of MODEL.md, power balances, circuits with analytic steady
-states, and the thesis's swing circuit."""
+"""Pumps and motors: closed forms of docs/model.md §2-§3, power balances, circuits with
+analytic steady states, and the thesis's swing circuit."""
 
 from __future__ import annotations
 

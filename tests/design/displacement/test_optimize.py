@@ -1,5 +1,5 @@
 """The optimal-displacement NLP against a brute-force sweep of the same model, the thesis's
-Table 3 and the check values of MODEL.md section 3."""
+Table 3 and the docs/model.md §3-§4."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ from hydrocomp.library.displacement_study import (
     THESIS_TABLE_3,
 )
 
-#: MODEL.md section 3: the thesis-style sweep of the default law on the Table 3 grid.
+#: The thesis-style sweep (docs/model.md §4) of the default law on the Table 3 grid.
 EXPECTED_SWEEP = np.array([
     [0.0786, 0.1000, 0.1429, 0.3143, 1, 1, 1, 1, 1, 1],
     [0.1000, 0.1500, 0.3786, 1, 1, 1, 1, 1, 1, 1],
