@@ -288,6 +288,7 @@ def test_fmu_state_is_saved_restored_and_serialized(oscillator, export_cache, fm
     deserialize = fmu.deserializeFMUState if inst.fmi3 else fmu.deSerializeFMUstate
     saved = get_state()
     data = serialize(saved)
+    at_save = inst.get("mass.position", "mass.velocity", "time")
     inst.set(force=1.0)
     for k in range(10, 20):
         fmu.doStep(k * 0.1, 0.1)
@@ -300,7 +301,14 @@ def test_fmu_state_is_saved_restored_and_serialized(oscillator, export_cache, fm
     assert inst.get("mass.position", "mass.velocity", "time") == first
     restored = deserialize(bytes(data))
     set_state(restored)
-    assert inst.get("time") == [pytest.approx(1.0)]
+    # the deserialized state is the saved one: states and time exactly, and it goes on
+    # the same way
+    assert inst.get("mass.position", "mass.velocity", "time") == at_save
+    assert at_save != first
+    inst.set(force=1.0)
+    for k in range(10, 20):
+        fmu.doStep(k * 0.1, 0.1)
+    assert inst.get("mass.position", "mass.velocity", "time") == first
     with pytest.raises(FMICallException):
         (fmu.deserializeFMUState if inst.fmi3 else fmu.deSerializeFMUstate)(b"\0" * len(data))
     inst.free()

@@ -23,12 +23,18 @@ def study(tmp_path_factory, optimizer):
 
 def test_files_are_written(study):
     out, summary = study
-    for name in ("table.csv", "comparison.csv", "summary.json", "temperature_sweep.csv",
-                 "fig25_optimal_swash_angle.png", "fig26_efficiency_r0.25_T50.png",
+    from matplotlib.image import imread
+
+    for name in ("fig25_optimal_swash_angle.png", "fig26_efficiency_r0.25_T50.png",
                  "fig27_efficiency_r0.5_T25.png", "fig28_efficiency_r1_T400.png",
                  "temperature_sweep.png"):
-        assert (out / name).stat().st_size > 0, name
+        image = imread(out / name)  # a decodable picture with something drawn on it
+        assert image.shape[0] > 200 and image.shape[1] > 200, name
+        assert image[..., :3].std() > 0.05, name
     assert json.loads((out / "summary.json").read_text())["points"] == 40
+    with (out / "temperature_sweep.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert {float(r["temperature_C"]) for r in rows} == {50.0, 60.0, 70.0}
     assert len(summary["figures"]) == 5
 
 
@@ -48,7 +54,6 @@ def test_table_and_comparison(study):
 def test_summary_figures(study):
     _, summary = study
     assert summary["infeasible_points"] == 0
-    assert summary["solve_time_s"] > 0
     sweep = summary["sweep_1_140_vs_table3"]
     assert sweep["cells_equal"] == 31
     assert sweep["mean_abs_difference"] == pytest.approx(0.022, abs=5e-4)

@@ -12,6 +12,8 @@ pytest.importorskip("slycot")
 
 from hydrocomp.library.robust_study import add_arguments, run, run_robust_study
 
+from ..model_doc import table_11_percent
+
 
 def test_robust_controllers_run_the_rescaled_cycle(cycle_runs):
     summaries, results = cycle_runs
@@ -66,8 +68,11 @@ def test_summary_json(designs, cycle_runs, tmp_path, monkeypatch):
         assert set(case["meets"]) == {"NS", "NP", "RS", "RP"}
     runs = written["cycle"]["runs"]
     assert 0 < runs["velocity_additive"]["cumulative_efficiency"] < 1
-    assert written["cycle"]["thesis_cumulative_efficiency_percent"] == {"robust": 64.38,
-                                                                       "PID": 64.06}
+    # the thesis's Table 11 as docs/model.md §7 states it
+    thesis = table_11_percent()
+    assert written["cycle"]["thesis_cumulative_efficiency_percent"] == {
+        "robust": thesis["velocity robust 600-1400 rpm"],
+        "PID": thesis["velocity PID 600-1400 rpm"]}
 
 
 @pytest.mark.slow

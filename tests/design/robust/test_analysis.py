@@ -16,19 +16,41 @@ CASES = ["velocity_multiplicative", "velocity_additive", "position_multiplicativ
          "position_additive"]
 
 
+def _response(sys, omega: np.ndarray) -> np.ndarray:
+    """C (j w I - A)^-1 B + D of a SISO system, straight from its state-space matrices (a
+    route independent of python-control's feedback and frequency-response code)."""
+    import control as ct
+
+    A, B, C, D = (np.asarray(m, dtype=complex) for m in ct.ssdata(ct.ss(sys)))
+    eye = np.eye(A.shape[0])
+    return np.array([(C @ np.linalg.solve(1j * w * eye - A, B) + D)[0, 0] if A.size
+                     else D[0, 0] for w in omega])
+
+
 @pytest.mark.parametrize("name", CASES)
-def test_reported_peaks_agree_with_the_lft_route(designs, name):
+def test_reported_peaks_agree_with_the_lft_route_and_the_loop_by_hand(designs, name):
+    """Three routes to NP, RS and RP: the design's reported measures, the lower LFT of the
+    generalized plant (mu of N22, N11, N) and the loop closed by hand from the frequency
+    responses, S = 1/(1 + G K), T = G K S, with NP = |w_P S|, RS = |w_I T| (multiplicative)
+    or |w_A K S| (additive), RP = NP + RS (Skogestad and Postlethwaite's SISO conditions,
+    docs/robust.md)."""
     d = designs[name]
     omega = d.measures.omega
     P = generalized_plant(d.design_plant, d.bound.weight, ANALYSIS_SPEC.weight(),
                           d.uncertainty, control_weight=None)
     lft = lft_measures(P, d.controller, omega)
-    closed = closed_form_measures(d.design_plant, d.controller, ANALYSIS_SPEC.weight(),
-                                  d.bound.weight, d.uncertainty, omega)
-    for a, b, c in ((lft, closed, d.measures),):
-        for field in ("nominal_performance", "robust_stability", "robust_performance"):
-            np.testing.assert_allclose(getattr(a, field), getattr(b, field), atol=1e-6)
-            np.testing.assert_allclose(getattr(c, field), getattr(b, field), atol=1e-12)
+    G, K = _response(d.design_plant, omega), _response(d.controller, omega)
+    S = 1 / (1 + G * K)
+    wp = np.abs(_response(ANALYSIS_SPEC.weight(), omega))
+    wd = np.abs(_response(d.bound.weight, omega))
+    by_hand = {"nominal_performance": wp * np.abs(S)}
+    by_hand["robust_stability"] = wd * np.abs(G * K * S if d.uncertainty == "multiplicative"
+                                              else K * S)
+    by_hand["robust_performance"] = (by_hand["nominal_performance"]
+                                     + by_hand["robust_stability"])
+    for field, curve in by_hand.items():
+        np.testing.assert_allclose(getattr(d.measures, field), curve, rtol=1e-8, atol=1e-12)
+        np.testing.assert_allclose(getattr(lft, field), curve, atol=1e-6)
     reported, check = d.measures.peaks(), lft.peaks()
     for key in ("NP", "RS", "RP"):
         assert abs(reported[key] - check[key]) < 1e-6
