@@ -11,6 +11,7 @@ fixed.
 
 from __future__ import annotations
 
+import ctypes
 import json
 import re
 import subprocess
@@ -203,3 +204,54 @@ def test_the_table_covers_the_whole_api():
                      "fmi3InstantiateModelExchange", "fmi3InstantiateCoSimulation",
                      "fmi3InstantiateScheduledExecution"}
         assert declared - untracked == set(table), (declared - untracked) ^ set(table)
+
+
+class _EventInfo2(ctypes.Structure):
+    _fields_ = [("newDiscreteStatesNeeded", ctypes.c_int), ("terminateSimulation", ctypes.c_int),
+                ("nominalsOfContinuousStatesChanged", ctypes.c_int),
+                ("valuesOfContinuousStatesChanged", ctypes.c_int),
+                ("nextEventTimeDefined", ctypes.c_int), ("nextEventTime", ctypes.c_double)]
+
+
+def test_every_output_argument_is_written(oscillator, export_cache, tmp_path):
+    """The flags and times a call returns through pointers are set by the FMU, whatever the
+    caller's variables held before (here: all true, NaN). The oscillator has no time table,
+    so no event is pending and no event time is defined. (Each instance gets its own unzipped
+    copy: overwriting a loaded library would crash.)"""
+    true, nan = ctypes.c_bool(True), float("nan")
+    v3 = export_cache(oscillator, "osc", "3.0", "both")
+    cs = fsm.Driver(_spec(v3, "3.0", "cs", tmp_path / "cs"))
+    cs.instantiate()
+    cs.drive("step")
+    flags = [ctypes.c_bool(True) for _ in range(3)]
+    reached = ctypes.c_double(nan)
+    assert cs.f("fmi3DoStep", ctypes.c_double(0.0), ctypes.c_double(0.1), true,
+                *(ctypes.byref(f) for f in flags), ctypes.byref(reached)) == 0
+    assert [f.value for f in flags] == [False, False, False]
+    assert reached.value == pytest.approx(0.1, rel=1e-12)
+    me = fsm.Driver(_spec(v3, "3.0", "me", tmp_path / "me"))
+    me.instantiate()
+    me.drive("event")
+    flags = [ctypes.c_bool(True) for _ in range(5)]
+    when = ctypes.c_double(nan)
+    assert me.f("fmi3UpdateDiscreteStates", *(ctypes.byref(f) for f in flags),
+                ctypes.byref(when)) == 0
+    assert [f.value for f in flags] == [False] * 5
+    assert me.f("fmi3EnterContinuousTimeMode") == 0
+    flags = [ctypes.c_bool(True) for _ in range(2)]
+    assert me.f("fmi3CompletedIntegratorStep", true,
+                *(ctypes.byref(f) for f in flags)) == 0
+    assert [f.value for f in flags] == [False, False]
+    v2 = export_cache(oscillator, "osc", "2.0", "both")
+    me2 = fsm.Driver(_spec(v2, "2.0", "me", tmp_path))
+    me2.instantiate()
+    me2.drive("event")
+    info = _EventInfo2(1, 1, 1, 1, 1, nan)
+    assert me2.f("fmi2NewDiscreteStates", ctypes.byref(info)) == 0
+    assert [info.newDiscreteStatesNeeded, info.terminateSimulation,
+            info.nominalsOfContinuousStatesChanged, info.valuesOfContinuousStatesChanged,
+            info.nextEventTimeDefined] == [0, 0, 0, 0, 0]
+    assert me2.f("fmi2EnterContinuousTimeMode") == 0
+    flags2 = [ctypes.c_int(1), ctypes.c_int(1)]
+    assert me2.f("fmi2CompletedIntegratorStep", 1, *(ctypes.byref(f) for f in flags2)) == 0
+    assert [f.value for f in flags2] == [0, 0]
