@@ -1,0 +1,73 @@
+"""The studies' figures pinned to recorded values, the thesis's beside them.
+
+The recorded values are this library's own results (the default work cycle of
+`hydrocomp/library/data/cat320d_work_cycle.csv`, the default gains and laws, simulated at
+rtol = atol = 1e-7); a change of the model, the cycle or the integration moves them, and
+then this test fails and the figures are recorded again on purpose, with the README and
+docs/model.md. The thesis's figures (docs/model.md §7, Table 11) stand beside each, with
+the gap written down: the gap is data, not something the test asserts away.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import cumulative_trapezoid
+
+from hydrocomp.library.excavator import SwingCase
+from hydrocomp.library.swing_study import run_case
+
+from ..model_doc import table_11_percent
+
+#: case -> (recorded: input energy [J], cumulative efficiency E_out/E_in [1], peak line
+#: pressure [Pa], final swing angle [rad]; Table 11 [%]; the gap in points, ours - thesis)
+SWING = {
+    ("velocity", "fixed"): ((4430496.3191, 0.507755704, 35762288.33, 119.1124491),
+                            49.53, +1.25),
+    ("velocity", "variable"): ((4660085.2577, 0.490064373, 35768124.71, 120.2768579),
+                               50.83, -1.82),
+    ("position", "fixed"): ((3743320.1421, 0.522182413, 11995626.53, 107.7850718),
+                            74.08, -21.86),
+    ("position", "variable"): ((3694852.7101, 0.502168604, 35114393.86, 109.8671238),
+                               71.65, -21.43),
+}
+#: relative tolerance of the pins: the integration's own reproducibility is far tighter
+#: (rtol 1e-7); this leaves room for other BLAS and CasADi builds, not for model changes
+PIN = 1e-5
+GEAR_RATIO = 166.0  # docs/model.md §5
+
+
+@pytest.fixture(scope="module")
+def swing_runs():
+    return {case: run_case(SwingCase(*case)) for case in SWING}
+
+
+@pytest.mark.parametrize("case", list(SWING), ids=["-".join(c) for c in SWING])
+def test_swing_case_figures_are_the_recorded_ones(swing_runs, case):
+    summary, res = swing_runs[case]
+    (e_in, efficiency, peak, angle), _, _ = SWING[case]
+    assert summary["completed"]
+    assert summary["E_in_J"] == pytest.approx(e_in, rel=PIN)
+    assert summary["cumulative_efficiency"] == pytest.approx(efficiency, rel=PIN)
+    assert summary["peak_pressure_Pa"] == pytest.approx(peak, rel=PIN)
+    assert res["swing_angle.angle"][-1] == pytest.approx(angle, rel=PIN)
+
+
+@pytest.mark.parametrize("case", list(SWING), ids=["-".join(c) for c in SWING])
+def test_the_gear_turns_the_swing_angle_by_the_motor_angle_over_the_ratio(swing_runs, case):
+    """theta = (integral of w_m dt) / N (docs/model.md §5), the motor angle integrated here
+    from the recorded motor speed (trapezoids on the 20 ms output grid)."""
+    _, res = swing_runs[case]
+    motor_angle = cumulative_trapezoid(res["motor_speed.w"], res.t, initial=0.0)
+    assert motor_angle[-1] > 100 * 2 * math.pi  # the motor turned many times
+    np.testing.assert_allclose(res["swing_angle.angle"], motor_angle / GEAR_RATIO,
+                               rtol=0, atol=1e-6 * motor_angle[-1] / GEAR_RATIO)
+
+
+def test_the_thesis_column_is_table_11_and_the_gap_is_written_down():
+    thesis = table_11_percent()
+    for (control, motor), ((_, efficiency, _, _), table_11, gap) in SWING.items():
+        assert table_11 == thesis[f"{control} PID, {motor} motor"]
+        assert gap == pytest.approx(round(100 * efficiency - table_11, 2), abs=1e-9)
