@@ -21,6 +21,7 @@ a few mutants per package, as CI draws, measures them only roughly.
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import os
 import random
@@ -57,15 +58,43 @@ def copy_repository(target: Path) -> None:
             shutil.copy2(source, target / name)
 
 
+def annotation_spans(module: Path) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """(start, end) positions (line, column) of the module's type annotations."""
+    tree = ast.parse(module.read_text())
+    spans = []
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            annotation = node.returns
+        elif isinstance(node, (ast.arg, ast.AnnAssign)):
+            annotation = node.annotation
+        else:
+            continue
+        if annotation is not None:
+            spans.append(((annotation.lineno, annotation.col_offset),
+                          (annotation.end_lineno, annotation.end_col_offset)))
+    return spans
+
+
 def mutants(modules: list[Path]) -> list:
-    """Every mutant (Cosmic Ray work items) of the modules, in a fixed order."""
+    """Every mutant (Cosmic Ray work items) of the modules, in a fixed order, without those
+    inside type annotations: every module has ``from __future__ import annotations``, so an
+    annotation is never evaluated and its mutants are equivalent by construction."""
     from cosmic_ray.commands import init
     from cosmic_ray.work_db import WorkDB, use_db
 
+    for module in modules:
+        assert "from __future__ import annotations" in module.read_text(), module
     with tempfile.TemporaryDirectory() as folder, \
             use_db(str(Path(folder) / "session.sqlite"), WorkDB.Mode.create) as db:
         init(modules, db, {})
         items = list(db.work_items)
+    spans = {str(m): annotation_spans(m) for m in modules}
+
+    def in_annotation(item) -> bool:
+        m = item.mutations[0]
+        return any(a <= tuple(m.start_pos) < b for a, b in spans[str(m.module_path)])
+
+    items = [w for w in items if not in_annotation(w)]
     return sorted(items, key=lambda w: (str(w.mutations[0].module_path),
                                         w.mutations[0].start_pos, w.mutations[0].operator_name,
                                         w.mutations[0].occurrence))

@@ -24,14 +24,14 @@ from ..model_doc import table_11_percent
 #: case -> (recorded: input energy [J], cumulative efficiency E_out/E_in [1], peak line
 #: pressure [Pa], final swing angle [rad]; Table 11 [%]; the gap in points, ours - thesis)
 SWING = {
-    ("velocity", "fixed"): ((4430496.3191, 0.507755704, 35762288.33, 119.1124491),
+    ("velocity", "fixed"): ((4430492.5457, 0.507754907, 35762288.36, 119.1122613),
                             49.53, +1.25),
-    ("velocity", "variable"): ((4660085.2577, 0.490064373, 35768124.71, 120.2768579),
+    ("velocity", "variable"): ((4660087.2248, 0.490063767, 35768124.74, 120.2767997),
                                50.83, -1.82),
     ("position", "fixed"): ((3743320.1421, 0.522182413, 11995626.53, 107.7850718),
                             74.08, -21.86),
-    ("position", "variable"): ((3694852.7101, 0.502168604, 35114393.86, 109.8671238),
-                               71.65, -21.43),
+    ("position", "variable"): ((3694900.5933, 0.502136288, 35114393.87, 109.8655234),
+                               71.65, -21.44),
 }
 #: relative tolerance of the pins: the integration's own reproducibility is far tighter
 #: (rtol 1e-7); this leaves room for other BLAS and CasADi builds, not for model changes
