@@ -71,3 +71,40 @@ def test_the_thesis_column_is_table_11_and_the_gap_is_written_down():
     for (control, motor), ((_, efficiency, _, _), table_11, gap) in SWING.items():
         assert table_11 == thesis[f"{control} PID, {motor} motor"]
         assert gap == pytest.approx(round(100 * efficiency - table_11, 2), abs=1e-9)
+
+
+#: robust study (docs/model.md §6, docs/robust.md): design -> recorded achieved H-infinity
+#: norm and the analysis peaks NP, RS, RP over frequency (mu of N22, N11, N)
+ROBUST_DESIGNS = {
+    "velocity_multiplicative": (1.898781345, 0.588885511, 0.661967975, 1.149213680),
+    "velocity_additive": (1.595799479, 0.419583906, 1.107452269, 1.189509689),
+    "position_multiplicative": (13.53687813, 3.736093496, 0.371479335, 4.081058364),
+    "position_additive": (10.41153395, 2.287054230, 1.002683723, 3.124048874),
+}
+#: the synthesis and the mu bounds are iterative (bisection, D-scale search): a looser pin
+ROBUST_PIN = 1e-4
+#: 600-1400 rpm velocity cycle, variable motor: recorded cumulative efficiency [1]; the
+#: thesis's Table 11 entry for the same range [%]; the gap in points, ours - thesis
+ROBUST_CYCLE = {
+    "PID": (0.478633136, "velocity PID 600-1400 rpm", -16.20),
+    "velocity_additive": (0.479575896, "velocity robust 600-1400 rpm", -16.42),
+    "velocity_multiplicative": (0.472194504, "velocity robust 600-1400 rpm", -17.16),
+}
+
+
+@pytest.mark.parametrize("name", list(ROBUST_DESIGNS))
+def test_robust_design_figures_are_the_recorded_ones(designs, name):
+    d = designs[name]
+    gamma, np_peak, rs_peak, rp_peak = ROBUST_DESIGNS[name]
+    peaks = d.measures.peaks()
+    assert d.synthesis.achieved_norm == pytest.approx(gamma, rel=ROBUST_PIN)
+    assert [peaks["NP"], peaks["RS"], peaks["RP"]] == pytest.approx(
+        [np_peak, rs_peak, rp_peak], rel=ROBUST_PIN)
+
+
+def test_robust_cycle_figures_are_the_recorded_ones_the_thesis_beside(cycle_runs):
+    summaries, _ = cycle_runs
+    thesis = table_11_percent()
+    for name, (efficiency, row, gap) in ROBUST_CYCLE.items():
+        assert summaries[name]["cumulative_efficiency"] == pytest.approx(efficiency, rel=PIN)
+        assert gap == pytest.approx(round(100 * efficiency - thesis[row], 2), abs=1e-9)
