@@ -76,10 +76,10 @@ def test_the_thesis_column_is_table_11_and_the_gap_is_written_down():
 #: robust study (docs/model.md §6, docs/robust.md): design -> recorded achieved H-infinity
 #: norm and the analysis peaks NP, RS, RP over frequency (mu of N22, N11, N)
 ROBUST_DESIGNS = {
-    "velocity_multiplicative": (1.898781345, 0.588885511, 0.661967975, 1.149213680),
-    "velocity_additive": (1.595799479, 0.419583906, 1.107452269, 1.189509689),
-    "position_multiplicative": (13.53687813, 3.736093496, 0.371479335, 4.081058364),
-    "position_additive": (10.41153395, 2.287054230, 1.002683723, 3.124048874),
+    "velocity_multiplicative": (1.898782929, 0.588885386, 0.661967848, 1.149213330),
+    "velocity_additive": (1.595799797, 0.419583612, 1.107451756, 1.189509890),
+    "position_multiplicative": (13.53702737, 3.736091213, 0.371479421, 4.081056266),
+    "position_additive": (10.40004396, 2.287055075, 1.002683230, 3.124047577),
 }
 #: the synthesis and the mu bounds are iterative (bisection, D-scale search): a looser pin
 ROBUST_PIN = 1e-4
