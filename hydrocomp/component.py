@@ -1,3 +1,5 @@
+# One module on purpose: Parameter, TimeTable, Component and System are the vocabulary every
+# component is written in, and Component and System share the connection bookkeeping.
 """Components: parameters, variables, ports, sub-components and equations.
 
 A component is written like a page of a textbook::

@@ -1,3 +1,5 @@
+# One module on purpose: the structural stage (aliases, matching, index reduction, block
+# solve) hands its intermediate tables from step to step; flattening lives in flatten.py.
 """Flattening and compilation: from a component hierarchy to CasADi functions.
 
 `compile(system)` runs the structural stage once:

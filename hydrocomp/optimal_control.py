@@ -1,3 +1,5 @@
+# Longer than the other kernel modules on purpose: the problem statement, both transcriptions
+# (collocation, single shooting) and the failure report share one scaled variable layout.
 """Optimal control of a compiled model: the semi-explicit DAE optimized directly.
 
 `optimal_control(model, t_grid, controls=..., objective=..., constraints=...)` chooses some of

@@ -1,3 +1,5 @@
+# One module on purpose: input signals, breakpoint segments, the integrator calls with their
+# fallback and the result share the grid and segment state of one run.
 """Time-domain simulation with CasADi's SUNDIALS integrators (CVODES for ODEs, IDAS for DAEs).
 
 Inputs and internal time tables are fed to the integrator as piecewise signals
