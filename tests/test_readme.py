@@ -28,6 +28,9 @@ PLACEHOLDERS = {"package.module:factory": "hydrocomp.library.excavator:swing_pla
 #: Commands that take more than a few seconds (the full studies): run under `slow`.
 LONG = {"demo", "displacement-table", "robust", "swing", "cross-check", "benchmarks/run.py",
         "sweep"}
+#: Commands too long for CI (the optimal-control benchmark solves a 20 s window by two
+#: transcriptions, several minutes each): run under `manual`.
+MANUAL = {"benchmarks/optimal_cycle.py"}
 #: Options added when a command is run here: the README names `--quick` for the benchmarks.
 QUICK = {"python benchmarks/run.py": " --quick", "python benchmarks/studies.py": " --quick"}
 
@@ -126,7 +129,9 @@ def _runnable() -> list:
                 "cross-check",):
             continue  # a mention; the full cross-check command is in a fenced block
         long = any(w in LONG for w in words[:2]) or words[0] == "python"
-        params.append(pytest.param(command, marks=[pytest.mark.slow] if long else []))
+        mark = (pytest.mark.manual if any(w in MANUAL for w in words[:2])
+                else pytest.mark.slow if long else None)
+        params.append(pytest.param(command, marks=[mark] if mark else []))
     return params
 
 

@@ -76,7 +76,7 @@ def test_cli_writes_summary_and_trajectories(tmp_path):
     assert (out / "optimal_velocity_variable.png").exists()
 
 
-@pytest.mark.slow
+@pytest.mark.manual
 def test_whole_cycle_bound_is_below_the_pid():
     # Measured to hold on the held-targets cycle (3185 against 3268 kJ); on the default
     # cycle IPOPT stops at a local optimum above the PID (see the README).
@@ -87,7 +87,7 @@ def test_whole_cycle_bound_is_below_the_pid():
     assert abs(energy_balance_residual(opt)) < 1e-3
 
 
-@pytest.mark.slow
+@pytest.mark.manual
 def test_grid_refinement_moves_the_optimum_by_less_than_half_a_percent():
     cycle = work_cycle("held_targets")
     coarse, pid, _ = solve_cycle("velocity", "fixed", t_end=40.0, dt=0.1, cycle=cycle)
