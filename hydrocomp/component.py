@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -43,16 +43,13 @@ from .variables import Equation, Variable, der, derivative_symbol, time
 __all__ = ["Component", "Equation", "Parameter", "ParameterValue", "System", "TableSignal",
            "TimeTable", "Variable", "der", "derivative_symbol", "register_compiler", "time"]
 
-if TYPE_CHECKING:
-    from .model import Model
-
 #: The compiler behind `Component.compile`. `hydrocomp.model` sits above this module (it
 #: compiles components) and registers its `compile` here when imported, so that this module
-#: needs no import of it.
-_COMPILER: Callable[..., Model] | None = None
+#: needs no import of it, not even for the return type.
+_COMPILER: Callable[..., Any] | None = None
 
 
-def register_compiler(compiler: Callable[..., Model]) -> None:
+def register_compiler(compiler: Callable[..., Any]) -> None:
     """Make `compiler(component, **options)` the implementation of `Component.compile`."""
     global _COMPILER
     _COMPILER = compiler
@@ -623,8 +620,9 @@ class Component:
         for child in self._children.values():
             yield from child.walk()
 
-    def compile(self, **options: Any) -> Model:
-        """Flatten, analyse and build the CasADi functions (see `hydrocomp.model.compile`)."""
+    def compile(self, **options: Any) -> Any:
+        """Flatten, analyse and build the CasADi functions: the `hydrocomp.model.Model` of
+        `hydrocomp.model.compile(self, **options)`."""
         if _COMPILER is None:  # only if hydrocomp.model was never imported
             raise RuntimeError("no compiler registered: import hydrocomp.model first")
         return _COMPILER(self, **options)

@@ -20,14 +20,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar
 
 import casadi as ca
 
-from .variables import Variable
-
-if TYPE_CHECKING:
-    from .component import Component
+from .variables import Owner, Variable
 
 
 @dataclass(frozen=True)
@@ -57,11 +54,11 @@ class Port:
     def __init__(self, description: str = "") -> None:
         self.description = description
         self.name: str | None = None
-        self.owner: Component | None = None
+        self.owner: Owner | None = None
         self.variables: dict[str, Variable] = {}
 
     # Filled in by Component when the port is attached.
-    def _attach(self, owner: Component, name: str) -> None:
+    def _attach(self, owner: Owner, name: str) -> None:
         if self.owner is not None:
             raise ValueError(
                 f"port {name!r} of {owner.describe()} is already attached to "
@@ -140,7 +137,7 @@ class SignalPort(Port):
         self.min = float(min)
         self.max = float(max)
 
-    def _attach(self, owner: Component, name: str) -> None:
+    def _attach(self, owner: Owner, name: str) -> None:
         self.potentials = (PortField("value", self.unit, self.description or name,
                                      self.start, self.nominal, self.min, self.max),)
         super()._attach(owner, name)

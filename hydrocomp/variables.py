@@ -8,12 +8,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import casadi as ca
 
-if TYPE_CHECKING:
-    from .component import Component
+
+class Owner(Protocol):
+    """What a variable, an equation or a port knows of the component it belongs to: its
+    hierarchical path and its label for messages (a `hydrocomp.component.Component`)."""
+
+    @property
+    def path(self) -> str: ...
+
+    def describe(self) -> str: ...
 
 #: The independent variable, time [s]. Components that depend on time use this symbol.
 time = ca.SX.sym("time")
@@ -48,7 +55,7 @@ class Variable:
     description: str = ""
     start: float = 0.0
     nominal: float = 1.0
-    owner: Component | None = None
+    owner: Owner | None = None
     is_flow: bool = False
     min: float = -math.inf
     max: float = math.inf
@@ -64,7 +71,7 @@ class Equation:
     """A residual ``0 == residual`` and where it came from."""
 
     residual: ca.SX
-    owner: Component | None
+    owner: Owner | None
     label: str
 
     @property
