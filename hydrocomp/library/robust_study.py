@@ -54,6 +54,7 @@ from ..design.robust.uncertainty import (
     additive_error,
     describe_set,
     fit_magnitude_bound,
+    frequency_response,
     multiplicative_error,
     shift_integrators,
 )
@@ -335,7 +336,6 @@ def plot_weights(designs: dict[str, RobustDesign], out_dir: Path) -> None:
 
 def plot_controllers(designs: dict[str, RobustDesign], out_dir: Path) -> None:
     """Figs 22-23: Bode comparison of the full and the reduced controllers."""
-    ct = require_control()
     plt = _pyplot()
     fastest = max([abs(p) for d in designs.values() for p in d.reduction.removed_poles],
                   default=1e5)
@@ -346,7 +346,7 @@ def plot_controllers(designs: dict[str, RobustDesign], out_dir: Path) -> None:
         d = designs[key]
         for K, label, style in ((d.synthesis.controller, "original", "-"),
                                 (d.controller, "reduced order", "--")):
-            r = np.asarray(ct.frequency_response(K, w).complex).reshape(-1)
+            r = frequency_response(K, w)
             axes[0, col].semilogx(w, 20 * np.log10(np.abs(r)), style, label=label)
             axes[1, col].semilogx(w, np.degrees(np.unwrap(np.angle(r))), style, label=label)
         axes[0, col].set_title(f"{d.objective} control, {d.uncertainty} error")

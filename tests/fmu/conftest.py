@@ -8,9 +8,7 @@ the time dependencies of the ModelStructure are exercised too.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -29,24 +27,11 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
+from hydrocomp.flatten import VariableInfo
 from hydrocomp.fmu import export_fmu
 
 #: fmi2Error / fmi3Error
 ERROR = 3
-
-
-@dataclass
-class VariableInfo:
-    """What `Model.info` returns."""
-
-    name: str
-    kind: str
-    unit: str = ""
-    description: str = ""
-    start: float = 0.0
-    nominal: float = 1.0
-    min: float = -math.inf
-    max: float = math.inf
 
 
 class OscillatorModel:

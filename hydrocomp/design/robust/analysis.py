@@ -28,14 +28,10 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from . import require_control
+from .uncertainty import frequency_response
 
 if TYPE_CHECKING:
     import control
-
-
-def _siso_response(sys: Any, omega: np.ndarray) -> np.ndarray:
-    ct = require_control()
-    return np.asarray(ct.frequency_response(sys, omega).complex).reshape(-1)
 
 
 @dataclass
@@ -71,8 +67,8 @@ def loop_responses(plant: Any, controller: Any, omega: np.ndarray) -> dict[str, 
     S = ct.feedback(ct.ss([], [], [], [[1.0]]), loop)
     T = ct.feedback(loop, 1)
     KS = ct.feedback(controller, plant)
-    return {"S": _siso_response(S, omega), "T": _siso_response(T, omega),
-            "KS": _siso_response(KS, omega)}
+    return {"S": frequency_response(S, omega), "T": frequency_response(T, omega),
+            "KS": frequency_response(KS, omega)}
 
 
 def closed_form_measures(plant: Any, controller: Any, performance_weight: Any,
@@ -80,8 +76,8 @@ def closed_form_measures(plant: Any, controller: Any, performance_weight: Any,
                          control_weight: float | None = None) -> Measures:
     """NP, RS, RP from the closed forms of the module docstring."""
     loop = loop_responses(plant, controller, omega)
-    wp = np.abs(_siso_response(performance_weight, omega))
-    wd = np.abs(_siso_response(uncertainty_weight, omega))
+    wp = np.abs(frequency_response(performance_weight, omega))
+    wd = np.abs(frequency_response(uncertainty_weight, omega))
     perf = wp * np.abs(loop["S"])
     if control_weight is not None:
         perf = np.hypot(perf, control_weight * np.abs(loop["KS"]))
@@ -99,7 +95,7 @@ def lower_lft_response(P: Any, controller: Any, omega: np.ndarray) -> np.ndarray
     responses of P (last input and output are u and v) and K. Shape (n_z, n_w, n_freq)."""
     ct = require_control()
     Pr = np.asarray(ct.frequency_response(P, omega).complex)  # (outputs, inputs, freq)
-    Kr = _siso_response(controller, omega)
+    Kr = frequency_response(controller, omega)
     P11, P12 = Pr[:-1, :-1, :], Pr[:-1, -1:, :]
     P21, P22 = Pr[-1:, :-1, :], Pr[-1, -1, :]
     gain = Kr / (1.0 - P22 * Kr)  # K (1 - P22 K)^-1, scalar loop
@@ -167,6 +163,6 @@ def perturbed_performance(plants: list[Any], controller: Any, performance_weight
                           omega: np.ndarray) -> float:
     """max over the plant set and the grid of |w_P S_p|: the performance actually reached
     by the perturbed plants (bounded above by the RP measure)."""
-    wp = np.abs(_siso_response(performance_weight, omega))
+    wp = np.abs(frequency_response(performance_weight, omega))
     return float(max(np.max(wp * np.abs(loop_responses(g, controller, omega)["S"]))
                      for g in plants))
