@@ -511,86 +511,155 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
 
 
 class _ReferencePoint:
-    """A point at which to evaluate symbolic coefficients numerically: parameter values, and
-    for every variable its start value or, when that is zero, a reproducible fraction of its
-    nominal value (so that the right-hand sides of linear blocks are not all zero)."""
+    """Points at which to evaluate symbolic coefficients numerically.
 
-    def __init__(self, flat) -> None:
+    The first is the parameter values and for every variable its start value or, when that
+    is zero, a reproducible fraction of its nominal value (so that the right-hand sides of
+    linear blocks are not all zero). The others scatter every variable over a factor of 4
+    either side of that value, with either sign where its range allows, so that a choice
+    made at one point is tested where the circuit will run.
+    """
+
+    def __init__(self, flat, n_points: int = 6) -> None:
         rng = np.random.default_rng(20260101)
-        self.values: dict[int, float] = {}
+        self.n_points = n_points
+        self.values: dict[int, np.ndarray] = {}
         for v in flat.variables:
-            self.values[v.sym.element_hash()] = v.start if v.start != 0 else \
-                v.nominal * rng.uniform(0.3, 0.9)
-        self.values.update((pv.sym.element_hash(), pv.value) for pv in flat.parameters)
+            base = v.start if v.start != 0 else v.nominal * rng.uniform(0.3, 0.9)
+            self.values[v.sym.element_hash()] = self._scatter(base, v.min < 0, rng)
+        for pv in flat.parameters:
+            self.values[pv.sym.element_hash()] = np.full(n_points, float(pv.value))
         self._rng = rng
 
-    def value(self, sym: ca.SX) -> float:
+    def _scatter(self, base: float, signed: bool, rng: np.random.Generator) -> np.ndarray:
+        values = base * np.exp2(rng.uniform(-2.0, 2.0, self.n_points))
+        if signed:
+            values *= rng.choice([-1.0, 1.0], self.n_points)
+        values[0] = base
+        return values
+
+    def value(self, sym: ca.SX) -> np.ndarray:
         h = sym.element_hash()
         if h not in self.values:  # derivatives, time
-            self.values[h] = self._rng.uniform(0.3, 0.9)
+            self.values[h] = self._scatter(self._rng.uniform(0.3, 0.9), True, self._rng)
         return self.values[h]
 
-    def evaluate(self, exprs: list[ca.SX]) -> list[np.ndarray] | None:
+    def evaluate(self, exprs: list[ca.SX]) -> list[list[np.ndarray]] | None:
+        """The expressions at every point (outer list: points), or None when an external
+        call refuses a point."""
         syms = ca.symvar(ca.vertcat(*[ca.vec(e) for e in exprs]))
         f = ca.Function("reference", syms, exprs)
-        try:
-            out = f.call([self.value(s) for s in syms])
-        except RuntimeError:  # an external call that refuses the reference point
-            return None
-        return [np.array(o, dtype=float) for o in out]
+        columns = [self.value(s) for s in syms]
+        out = []
+        for k in range(self.n_points):
+            try:
+                out.append([np.array(o, dtype=float) for o in f.call([c[k] for c in columns])])
+            except RuntimeError:
+                return None
+        return out
 
 
 def _power_of_two(x: np.ndarray) -> np.ndarray:
     return np.exp2(np.round(np.log2(x)))
 
 
+def _equilibrate(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column scalings in powers of two (exact) that bring every row and column
+    maximum of |A| near 1 (Ruiz's iteration)."""
+    n, m = A.shape
+    row, col = np.ones(n), np.ones(m)
+    A = np.abs(A)
+    for _ in range(30):
+        scaled = A * row[:, None] * col[None, :]
+        r_max = scaled.max(axis=1)
+        c_max = scaled.max(axis=0)
+        r_max[r_max == 0] = 1.0
+        c_max[c_max == 0] = 1.0
+        if np.all(np.abs(np.log2(r_max)) < 1) and np.all(np.abs(np.log2(c_max)) < 1):
+            break
+        row /= _power_of_two(np.sqrt(r_max))
+        col /= _power_of_two(np.sqrt(c_max))
+    return row, col
+
+
+#: A pivot is accepted only if, at every reference point, it is at least this fraction of
+#: the largest entry left in the equilibrated matrix; smaller ones could vanish elsewhere.
+PIVOT_THRESHOLD = 1e-3
+
+
 def _solve_linear_block(coeff: ca.SX, rest: ca.SX, reference: _ReferencePoint
                         ) -> ca.SX | None:
     """Symbolic solution of ``coeff v + rest = 0``, or None when it cannot be trusted.
 
-    CasADi's symbolic `solve` is a QR factorization without pivoting: on the badly scaled
-    blocks of hydraulic nodes (a row ``der(p) = beta/V q`` with coefficients 1 and 1e11
-    beside a flow balance with coefficients 1) it loses every digit of the small entries.
-    The block is therefore equilibrated first (Ruiz's iterative row and column scaling, in
-    powers of two so that scaling itself is exact) at the reference point, and the symbolic
-    solution is checked there against a pivoted numeric solve; a mismatch keeps the block
-    as algebraic equations for the integrator's own Newton solver.
+    Gaussian elimination with complete pivoting, the pivots chosen numerically on the
+    equilibrated matrix (rows and columns scaled in powers of two) at several reference
+    points and then fixed in the symbolic expression. CasADi's own symbolic `solve` uses a
+    Gram-Schmidt QR without pivoting: on the blocks of hydraulic nodes (``der(p) = K/V q``,
+    coefficients 1e13 beside flow balances with coefficients 1) its solution kept about
+    five digits, so that flows cancelling at a node left a pressure derivative of 1e3 Pa/s
+    where the exact one is 0. Elimination with unit-coefficient pivots first reproduces
+    such cancellations exactly. The result is checked at every reference point against a
+    pivoted numeric solve; a pivot that is small at any point, or a mismatch, keeps the
+    block as algebraic equations for the integrator's Newton solver.
     """
     n = coeff.size1()
-    row = np.ones(n)
-    col = np.ones(n)
     evaluated = reference.evaluate([coeff, rest])
-    if evaluated is not None and np.all(np.isfinite(evaluated[0])):
-        A = np.abs(evaluated[0])
-        for _ in range(30):
-            scaled = A * row[:, None] * col[None, :]
-            r_max = scaled.max(axis=1)
-            c_max = scaled.max(axis=0)
-            r_max[r_max == 0] = 1.0
-            c_max[c_max == 0] = 1.0
-            if np.all(np.abs(np.log2(r_max)) < 1) and np.all(np.abs(np.log2(c_max)) < 1):
-                break
-            row /= _power_of_two(np.sqrt(r_max))
-            col /= _power_of_two(np.sqrt(c_max))
-    R, C = ca.diag(ca.DM(row)), ca.diag(ca.DM(col))
-    sol = C @ ca.solve(R @ coeff @ C, -(R @ rest))
-    if evaluated is None:
-        return sol
-    A, b = evaluated
-    if not np.all(np.isfinite(A)) or not np.all(np.isfinite(b)):
-        return sol
-    with np.errstate(all="ignore"):
-        if np.linalg.cond(A * row[:, None] * col[None, :]) > 1e10:
-            return sol  # singular at the start point: nothing to check against
-        expected = np.linalg.solve(A, -b).ravel()
+    if evaluated is None or not all(np.all(np.isfinite(A)) and np.all(np.isfinite(b))
+                                    for A, b in evaluated):
+        return None
+    row, col = _equilibrate(evaluated[0][0])
+    S = np.array([A * row[:, None] * col[None, :] for A, _ in evaluated])
+    constant = np.array([[coeff[i, j].is_constant() for j in range(n)] for i in range(n)])
+    M = [[coeff[i, j] for j in range(n)] for i in range(n)]
+    b = [rest[i] for i in range(n)]
+    rows, cols = list(range(n)), list(range(n))
+    order: list[tuple[int, int]] = []
+    for _ in range(n):
+        sub = np.abs(S[:, rows][:, :, cols])
+        peak = sub.max(axis=(1, 2))
+        if np.any(peak == 0):
+            return None
+        score = (sub / peak[:, None, None]).min(axis=0)
+        # Among near-best pivots take a constant one: its value is the same everywhere.
+        near = score >= 0.5 * score.max()
+        pick = np.where(near & constant[np.ix_(rows, cols)], score + 1.0, score)
+        a, c = np.unravel_index(int(np.argmax(pick)), pick.shape)
+        if score[a, c] < PIVOT_THRESHOLD:
+            return None
+        i, j = rows.pop(a), cols.pop(c)
+        order.append((i, j))
+        pivot = M[i][j]
+        for r in rows:
+            if M[r][j].is_zero():
+                continue
+            factor = M[r][j] / pivot
+            for k in cols:
+                if not M[i][k].is_zero():
+                    M[r][k] = M[r][k] - factor * M[i][k]
+                    constant[r, k] = M[r][k].is_constant()
+            b[r] = b[r] - factor * b[i]
+            M[r][j] = ca.SX(0)
+            S[:, r, :] -= (S[:, r, j] / S[:, i, j])[:, None] * S[:, i, :]
+    v: list[ca.SX] = [ca.SX(0)] * n
+    for i, j in reversed(order):
+        acc = b[i]
+        for k in range(n):
+            if k != j and not M[i][k].is_zero():
+                acc = acc + M[i][k] * v[k]
+        v[j] = -acc / M[i][j]
+    sol = ca.vertcat(*v)
     got = reference.evaluate([sol])
     if got is None:
-        return sol
-    # Compared in the equilibrated unknowns, where the components are of one magnitude
-    # (a derivative that is zero by cancellation of flows is then judged against them).
-    error = np.abs(got[0].ravel() - expected) / col
-    if error.max() > 1e-8 * (np.abs(expected / col).max() + 1e-300):
         return None
+    for (A, bb), (x,) in zip(evaluated, got):
+        Ae = A * row[:, None] * col[None, :]
+        with np.errstate(all="ignore"):
+            expected = col * np.linalg.solve(Ae, -row * bb.ravel())
+        # Compared in the equilibrated unknowns, where the components are of one magnitude
+        # (a derivative that is zero by cancellation of flows is then judged against them).
+        error = np.abs(x.ravel() - expected) / col
+        if not error.max() <= 1e-8 * (np.abs(expected / col).max() + 1e-300):
+            return None
     return sol
 
 

@@ -20,6 +20,7 @@ from typing import Any, Union
 
 import casadi as ca
 import numpy as np
+import scipy.optimize
 
 from .component import Component, TimeTable
 from .errors import InitializationError, SimulationError
@@ -380,26 +381,57 @@ def _grid(t_end: float | None, t: Sequence[float] | None, dt: float | None,
 
 def consistent_algebraics(model: Model, x0: np.ndarray, u0: np.ndarray, table0: np.ndarray,
                           p: np.ndarray, t0: float, z_guess: np.ndarray) -> np.ndarray:
-    """Solve ``0 = g(t0, x0, z, u0, p)`` for z from the start values (Newton's method)."""
+    """Solve ``0 = g(t0, x0, z, u0, p)`` for z from the start values.
+
+    The unknowns are scaled by their nominal values and each equation by its largest
+    Jacobian entry at the start values, so that the tolerance is relative: unscaled, a
+    pressure balance near 20 MPa cannot meet an absolute 1e-10 Pa (its rounding is 4e-9 Pa)
+    and converged only by luck. Newton's method first; where it fails from the start
+    values, Powell's hybrid trust-region method (MINPACK's hybrj, through SciPy) finds a
+    point from which Newton converges: plain Newton cycles on square-root laws (for an
+    orifice between two nodes the step from a pressure error e lands on -e).
+    """
     if model.nz == 0:
         return np.zeros(0)
     g = ca.Function("g", [model.z, ca.vertcat(model.t, model.x, model.u, model.table_u,
                                               model.p)], [model.alg])
-    finder = ca.rootfinder("initialize", "newton", g,
-                           {"error_on_fail": True, "max_iter": 100, "abstol": 1e-10})
     other = np.concatenate([[t0], x0, u0, table0, p])
+    z_nominal = np.array([model.info(n).nominal for n in model.algebraic_names], dtype=float)
+    z_nominal[~(z_nominal > 0)] = 1.0
+    jac = g.factory("g_jac", ["i0", "i1"], ["jac:o0:i0"])
+    z_guess = np.asarray(z_guess, dtype=float)
+    with np.errstate(all="ignore"):
+        row = np.abs(np.array(jac(z_guess, other), dtype=float) * z_nominal[None, :]).max(
+            axis=1)
+    row[~(np.isfinite(row) & (row > 0))] = 1.0
+    w = ca.SX.sym("w", model.nz)
+    o = ca.SX.sym("o", other.size)
+    scaled = ca.Function("g_scaled", [w, o], [g(w * z_nominal, o) / row])
+    finder = ca.rootfinder("initialize", "newton", scaled,
+                           {"error_on_fail": True, "max_iter": 100, "abstol": 1e-10})
     try:
-        return np.array(finder(z_guess, other)).ravel()
+        return np.array(finder(z_guess / z_nominal, other)).ravel() * z_nominal
     except RuntimeError as exc:
-        residual = np.array(g(z_guess, other)).ravel()
-        worst = np.argsort(-np.abs(residual))[:5]
-        detail = ", ".join(f"{model.algebraic_names[i]} (residual {residual[i]:.3g})"
-                           for i in worst)
-        raise InitializationError(
-            f"model {model.name!r}: no consistent initial values for the algebraic "
-            f"variables at t = {t0} s; largest residuals at the start values: {detail}. "
-            f"Give better start values with initial={{...}}. ({str(exc).splitlines()[-1]})"
-        ) from None
+        first_failure = exc
+    scaled_jac = scaled.factory("g_scaled_jac", ["i0", "i1"], ["jac:o0:i0"])
+    with np.errstate(all="ignore"):
+        trust = scipy.optimize.root(
+            lambda v: np.array(scaled(v, other), dtype=float).ravel(), z_guess / z_nominal,
+            jac=lambda v: np.array(scaled_jac(v, other), dtype=float), method="hybr")
+    try:
+        if np.all(np.isfinite(trust.x)):
+            return np.array(finder(trust.x, other)).ravel() * z_nominal
+    except RuntimeError:
+        pass
+    residual = np.array(g(z_guess, other)).ravel()
+    worst = np.argsort(-np.abs(residual))[:5]
+    detail = ", ".join(f"{model.algebraic_names[i]} (residual {residual[i]:.3g})"
+                       for i in worst)
+    raise InitializationError(
+        f"model {model.name!r}: no consistent initial values for the algebraic "
+        f"variables at t = {t0} s; largest residuals at the start values: {detail}. "
+        f"Give better start values with initial={{...}}. "
+        f"({str(first_failure).splitlines()[-1]})")
 
 
 # `hydrocomp.events` registers (declares_events(system), simulate_with_events): systems

@@ -5,7 +5,7 @@
 | `fluids`     | bulk modulus, density and viscosity of oil; `Oil`, `MINERAL_OIL_10W`     |
 | `efficiency` | efficiency laws, their `Regularization`, `fit_efficiency_coefficients`   |
 | `machines`   | `VariableDisplacementPump`, `VariableDisplacementMotor`, `FixedDisplacementMotor` |
-| `lines`      | `Hose`, `Volume`, `LaminarLeakage`, `ReliefValve`, `Tank`, sensors       |
+| `lines`      | `Hose`, `Volume`, `LaminarLeakage`, `Orifice`, `ReliefValve`, `Tank`, sensors |
 | `mechanics`  | `Inertia`, `Damper`, `IdealGear`, `Fixed`, mechanical sensors            |
 | `sources`    | `SpeedSource`, `TorqueSource`, `FlowSource`, signal blocks               |
 | `utils`      | partial components and smoothing helpers                                |
@@ -46,6 +46,7 @@ from .lines import (
     FlowSensor,
     Hose,
     LaminarLeakage,
+    Orifice,
     PressureSensor,
     PressureSource,
     ReliefValve,
@@ -83,7 +84,7 @@ __all__ = [
     "THESIS_PUMP_LAW", "AngleSensor", "Constant", "ConstantEfficiency", "Damper",
     "EfficiencyFit", "EfficiencyLaw", "EfficiencyPoint", "FiveCoefficientLaw", "Fixed",
     "FixedDisplacementMotor", "FlowSensor", "FlowSource", "Hose", "IdealEfficiency",
-    "IdealGear", "Inertia", "Integrator", "LaminarLeakage", "LinearLossLaw", "Oil",
+    "IdealGear", "Inertia", "Integrator", "LaminarLeakage", "LinearLossLaw", "Oil", "Orifice",
     "PowerSensor", "PressureSensor", "PressureSource", "Regularization", "ReliefValve",
     "SpeedSensor", "SpeedSource", "SwashExponents", "TableSource", "Tank",
     "TabulatedEfficiency", "TorqueSensor", "TorqueSource", "VariableDisplacementMotor",

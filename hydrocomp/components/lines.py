@@ -176,6 +176,44 @@ class LaminarLeakage(PartialFlowElement):
         self.equation(self.q == self.K * self.dp)
 
 
+class Orifice(PartialFlowElement):
+    """A sharp-edged orifice: turbulent flow through a fixed opening, with the square root
+    of the pressure drop regularized to a laminar law around zero drop.
+
+    # Parameters
+    - `area` [m^2]: opening area, > 0. Default 1.96e-5 (a 5 mm bore).
+    - `discharge_coefficient` [1]: in (0, 1]. Default 0.61, the value for a sharp-edged
+      orifice at high Reynolds number.
+    - `density` [kg/m^3]: oil density, > 0. Default 870 (a mineral oil near 40 degC).
+    - `laminar_drop` [Pa]: drop below which the characteristic turns linear, > 0.
+      Default 1e4 (0.1 bar), small against working pressures.
+
+    # Ports
+    - `port_a`, `port_b`: HydraulicPort; `q` flows from a to b.
+
+    # Equation
+        q = discharge_coefficient area sqrt(2 / density) regroot(dp, laminar_drop)
+        regroot(x, d) = x / (x^2 + d^2)^(1/4)    (sign(x) sqrt|x| for |x| >> d)
+
+    `regroot` is the regularized root of Modelica.Fluid.Utilities.regRoot: smooth, odd and
+    strictly increasing, with slope 1/sqrt(d) at zero drop, so that a node between two
+    orifices has a unique pressure and Newton's method a finite Jacobian there.
+    """
+
+    area = Parameter(math.pi * 0.0025**2, "m2", "opening area", min=0.0, min_inclusive=False)
+    discharge_coefficient = Parameter(0.61, "1", "discharge coefficient", min=0.0, max=1.0,
+                                      min_inclusive=False)
+    density = Parameter(870.0, "kg/m3", "oil density", min=0.0, min_inclusive=False)
+    laminar_drop = Parameter(1.0e4, "Pa", "pressure drop below which the flow is laminar",
+                             min=0.0, min_inclusive=False)
+
+    def build(self) -> None:
+        super().build()
+        regularized_root = self.dp / (self.dp**2 + self.laminar_drop**2) ** 0.25
+        self.equation(self.q == self.discharge_coefficient * self.area
+                      * ca.sqrt(2 / self.density) * regularized_root)
+
+
 class ReliefValve(PartialFlowElement):
     """A pressure relief valve from `port_a` to `port_b`, opening above its cracking pressure
     with a linear pressure-flow characteristic, rounded off around cracking.

@@ -7,7 +7,8 @@ two ends share one pressure, by flow sensors, by inertias whose two flanges shar
 by torque sensors; gears tie speeds of two merged flange nodes rigidly):
 
 - every merged hydraulic node has a storage (volume or hose) or exactly one pressure source
-  (a node with both is a clamped storage: index reduction);
+  (a node with both is a clamped storage: index reduction), except junctions between two
+  orifices, whose pressure a nonlinear flow balance determines;
 - every rigid mechanical body (flange nodes tied by inertias, sensors and gears) has an
   inertia or exactly one prescribed speed (a speed source or a fixed support; both together
   is again index reduction); gears never close a loop;
@@ -177,14 +178,26 @@ def circuits(draw, *, hydraulic: bool = True, mechanical: bool = True,
 
     # Flow elements between any two nodes (the same merged node included), sources, sensors.
     for _ in range(draw(st.integers(0, 3)) if n_h else 0):
-        kind = draw(st.sampled_from(["LaminarLeakage", "ReliefValve", "CheckValve"]))
+        kind = draw(st.sampled_from(["LaminarLeakage", "ReliefValve", "CheckValve",
+                                     "Orifice"]))
         params = {"LaminarLeakage": lambda: {"K": unit(1e-12, 1e-10)},
                   "ReliefValve": lambda: {"cracking_pressure": unit(1e6, 25e6)},
-                  "CheckValve": lambda: {}}[kind]()
+                  "CheckValve": lambda: {},
+                  "Orifice": lambda: {"area": unit(1e-6, 2e-5)}}[kind]()
         name = add(kind, **params)
         a, b = pick(n_h), pick(n_h)
         h.ports[a].append(name + ".port_a")
         h.ports[b].append(name + ".port_b")
+    # A junction without storage between two orifices (and perhaps a flow source): its
+    # pressure is the root of a nonlinear flow balance, an algebraic loop of the DAE.
+    for _ in range(draw(st.integers(0, 1)) if n_h else 0):
+        j = h.new()
+        for end, node in (("port_b", pick(n_h)), ("port_a", pick(n_h))):
+            name = add("Orifice", area=unit(1e-6, 2e-5))
+            h.ports[j].append(f"{name}.{end}")
+            h.ports[node].append(f"{name}.{'port_a' if end == 'port_b' else 'port_b'}")
+        if draw(st.booleans()):
+            h.ports[j].append(add("FlowSource", flow=unit(-2e-3, 2e-3)) + ".port")
     for _ in range(draw(st.integers(0, 2)) if n_h else 0):
         h.ports[pick(n_h)].append(add("FlowSource", flow=unit(-2e-3, 2e-3)) + ".port")
     for _ in range(draw(st.integers(0, 1)) if n_h else 0):

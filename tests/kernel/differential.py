@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import warnings
 from collections import Counter
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+import scipy.integrate
 
-from hydrocomp import compile
+from hydrocomp import compile, simulate
 from hydrocomp.flatten import flatten
+from hydrocomp.monitors import PhysicalRangeWarning
 
 from .circuits import CircuitSpec
 from .naive import NaiveRoute, NaiveRouteError
@@ -24,6 +27,7 @@ class Tally:
 
     circuits: int = 0
     points: int = 0
+    compared: str = "states"  # what a point is: a state, or a simulated trajectory
     sizes: Counter = field(default_factory=Counter)
     features: Counter = field(default_factory=Counter)
 
@@ -47,9 +51,9 @@ class Tally:
     def summary(self, title: str) -> str:
         sizes = ", ".join(f"{k}:{v}" for k, v in sorted(self.sizes.items()))
         feats = ", ".join(f"{k} {v}" for k, v in sorted(self.features.items()))
-        return (f"{title}: {self.circuits} random circuits, {self.points} states compared, "
-                f"zero disagreements\n  parts per circuit (size:count) {sizes}\n  totals: "
-                f"{feats}")
+        return (f"{title}: {self.circuits} random circuits, {self.points} {self.compared} "
+                f"compared, zero disagreements\n  parts per circuit (size:count) {sizes}\n"
+                f"  totals: {feats}")
 
 
 def _random_state(model, rng: np.random.Generator) -> np.ndarray:
@@ -98,7 +102,7 @@ def check(spec: CircuitSpec, rng: np.random.Generator, points: int, tally: Tally
         ode = np.array(model.dae_function(0.0, x, z, u, [], model.p0)[0], dtype=float).ravel()
         values = dict(zip(model.observable_names, np.array(model.observe_function(
             0.0, x, z, u, [], model.p0), dtype=float).ravel()))
-        x_named = {n: values[n] for n in naive.diff_names}
+        x_named = {n: values[n] for n in naive.given_names}
         u_named = dict(zip(model.input_names, u))
         try:
             sol = naive.solve(x_named, u_named)
@@ -134,3 +138,76 @@ def _compare(name: str, compiled: float, naive: float, nominal: float,
     scale = max(abs(compiled), abs(naive), abs(nominal))
     if not abs(compiled - naive) <= TOLERANCE * scale:
         problems.append(f"{name}: compiled {compiled:.12g}, naive {naive:.12g}")
+
+
+#: Relative agreement of two simulated trajectories (each integrated at tolerance 1e-9).
+TRAJECTORY_TOLERANCE = 1e-5
+
+
+def check_trajectory(spec: CircuitSpec, rng: np.random.Generator, horizon: float,
+                     tally: Tally) -> None:
+    """Simulate `spec` from a random state over `horizon` [s] with `simulate` (the compiled
+    model, CVODES or IDAS) and with the naive route's derivatives integrated by SciPy's
+    Radau (a second integrator on a second model); the states must agree at every output
+    time to TRAJECTORY_TOLERANCE relative, scaled by their nominal values."""
+    system = spec.build()
+    model = compile(system)
+    # The naive route integrates the compiled model's states and solves for every other
+    # differentiated variable: integrating all of them, an integrator's trial points
+    # leave the constraints among them (two volumes at one node), where F = 0 has no
+    # solution. The state selection itself is checked: were those states not independent,
+    # the naive route would find no unique solution.
+    naive = NaiveRoute(flatten(system), given=model.state_names)
+    u = np.array([spec.inputs.get(n, 0.0) for n in model.input_names])
+    x = _random_state(model, rng)
+    z = _compiled_algebraic(model, x, u)
+    start = dict(zip(model.observable_names, np.array(model.observe_function(
+        0.0, x, z, u, [], model.p0), dtype=float).ravel()))
+    grid = np.linspace(0.0, horizon, 11)
+    with warnings.catch_warnings():
+        # Random states drive some circuits into cavitation: still a well-defined ODE.
+        warnings.simplefilter("ignore", PhysicalRangeWarning)
+        compiled = simulate(model, t=grid, inputs=dict(zip(model.input_names, u)),
+                            initial=dict(zip(model.state_names, x)), rtol=1e-9, atol=1e-9)
+    u_named = dict(zip(model.input_names, u))
+    warm: list[np.ndarray | None] = [None]
+
+    def naive_at(t: float, xv: np.ndarray):
+        x_named = dict(zip(naive.given_names, xv))
+        try:
+            sol = naive.solve(x_named, u_named, t=t, y_guess=warm[0])
+        except NaiveRouteError:
+            # From the last point's solution, or afresh; a stall at the rounding noise of
+            # residuals whose terms cancel (K/V times nearly balanced flows) is accepted
+            # at 1e-7, far below the trajectory tolerance.
+            sol = naive.solve(x_named, u_named, t=t, tolerance=1e-7, max_iter=300)
+        warm[0] = sol.y
+        return sol, x_named
+
+    def rhs(t: float, xv: np.ndarray) -> np.ndarray:
+        sol, _ = naive_at(t, xv)
+        return np.array([sol.derivatives[n] for n in naive.given_names])
+
+    def jacobian(t: float, xv: np.ndarray) -> np.ndarray:
+        sol, x_named = naive_at(t, xv)
+        return naive.derivative_jacobian(sol, x_named, u_named, t)
+
+    x0 = np.array([start[n] for n in naive.given_names])
+    nominal = np.array([model.info(n).nominal for n in naive.given_names])
+    reference = scipy.integrate.solve_ivp(rhs, (0.0, horizon), x0, method="Radau",
+                                          jac=jacobian, t_eval=grid, rtol=1e-9,
+                                          atol=1e-9 * nominal)
+    assert reference.success, f"the naive route's integration failed: {reference.message}"
+    problems = []
+    for k, name in enumerate(naive.given_names):
+        a, b = compiled[name], reference.y[k]
+        scale = np.maximum(np.maximum(np.abs(a), np.abs(b)), nominal[k])
+        worst = int(np.argmax(np.abs(a - b) / scale))
+        if not abs(a[worst] - b[worst]) <= TRAJECTORY_TOLERANCE * scale[worst]:
+            problems.append(f"{name} at t = {grid[worst]:.4g} s: compiled {a[worst]:.10g}, "
+                            f"naive {b[worst]:.10g}")
+    if problems:
+        raise AssertionError(
+            f"simulated trajectories disagree from the state {dict(zip(model.state_names, x))}"
+            ":\n  " + "\n  ".join(problems[:12]) + f"\ncircuit:\n{spec.to_python()}")
+    tally.add(spec, model, 1)

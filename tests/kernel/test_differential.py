@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from threadpoolctl import threadpool_limits
 
 from .circuits import circuits
-from .differential import Tally, check
+from .differential import Tally, check, check_trajectory
 
 FAMILIES = {
     "hydraulic networks": dict(hydraulic=True, mechanical=False, machines=False),
@@ -31,19 +31,24 @@ FAMILIES = {
 
 
 def _run(family: str, examples: int, points: int, record_property, capsys,
-         derandomize: bool) -> None:
-    tally = Tally()
+         derandomize: bool, horizon: float | None = None) -> None:
+    """`examples` circuits of `family`, each compared at `points` random states, or with a
+    `horizon` [s] simulated by both routes from one random state."""
+    tally = Tally(compared="states" if horizon is None else "trajectories")
 
     @settings(max_examples=examples, deadline=None, derandomize=derandomize, database=None,
               suppress_health_check=list(HealthCheck))
     @given(spec=circuits(**FAMILIES[family]), seed=st.integers(0, 2**32 - 1))
     def differential(spec, seed):
-        check(spec, np.random.default_rng(seed), points, tally)
+        if horizon is None:
+            check(spec, np.random.default_rng(seed), points, tally)
+        else:
+            check_trajectory(spec, np.random.default_rng(seed), horizon, tally)
 
     # The dense least-squares solves are small: BLAS threads only contend for the cores.
     with threadpool_limits(1):
         differential()
-    text = tally.summary(family)
+    text = tally.summary(family if horizon is None else f"{family}, simulated {horizon} s")
     record_property("differential", text)
     with capsys.disabled():
         print("\n" + text)
@@ -55,10 +60,25 @@ def test_random_circuits_agree_with_the_naive_route(family, record_property, cap
     _run(family, 500, 1, record_property, capsys, derandomize=True)
 
 
+#: Simulated horizon [s]: a few time constants of a 1e-4 m^3 volume on an orifice or leak.
+HORIZON = 1e-3
+
+
+@pytest.mark.parametrize("family", list(FAMILIES))
+def test_random_circuits_simulate_alike_by_both_routes(family, record_property, capsys):
+    _run(family, 25, 1, record_property, capsys, derandomize=True, horizon=HORIZON)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", list(FAMILIES))
+def test_many_random_circuits_simulate_alike_by_both_routes(family, record_property, capsys):
+    _run(family, 250, 1, record_property, capsys, derandomize=True, horizon=HORIZON)
+
+
 #: Families in which the 5,000-circuit run finds disagreements today: circuits with ideal
 #: sensors (flow, torque) joining two nodes. The first cases found are kept, shrunk, in
 #: test_differential_findings.py; the marks go when the compiler is fixed.
-OPEN_FINDINGS = {"hydraulic networks", "rotational mechanics", "mixed"}
+OPEN_FINDINGS: set[str] = set()
 
 
 @pytest.mark.slow

@@ -1,21 +1,22 @@
 """Circuits on which the differential test (test_differential.py) found the compiled model
-and the naive route to disagree, kept as they were printed, until the compiler is fixed.
+and the naive route to disagree, kept as they were printed, as regression tests.
 
-Each is an expected failure with the reason; `strict=True` makes a fix show up as a
-failure here, so that the case is then moved into the regression tests that must pass.
+Both came from the symbolic solve of the linear block of a merged node: CasADi's `solve`
+(Gram-Schmidt QR, no pivoting) kept about five digits of it. The block is now solved by
+Gaussian elimination with pivots chosen at several reference points
+(`hydrocomp.model._solve_linear_block`).
 """
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from .circuits import CircuitSpec, Part
 from .differential import Tally, check
 
 # Found by the slow run (mixed family, circuit 1082): two volumes joined to the hose-and-pump
 # node through an ideal flow sensor; the pump circulates its flow through the hose, so the
-# merged capacitance sees no net flow and der(hose1.p) = 0. The compiled model gives
+# merged capacitance sees no net flow and der(hose1.p) = 0. The compiled model gave
 # 1458 Pa/s at 19.2 MPa: the flows of the merged node (9.5e-5 m^3/s) cancel, and the
 # linear block's solution keeps only about five digits of them.
 CIRCULATING_PUMP_BEHIND_A_SENSOR = CircuitSpec(
@@ -35,16 +36,13 @@ CIRCULATING_PUMP_BEHIND_A_SENSOR = CircuitSpec(
     inputs={"variabledisplacementpump1.swash_fraction": 1.0})
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="cancelling flows at a merged node lose digits in the symbolic "
-                          "linear-block solve (open defect of the compiler)")
 def test_circulating_pump_behind_a_flow_sensor():
     check(CIRCULATING_PUMP_BEHIND_A_SENSOR, np.random.default_rng(0), 2, Tally())
 
 
 # Found by the slow run (hydraulic family): two nodes joined by an ideal flow sensor, one with
 # a volume and two hoses, the other with a volume and a hose, fed by a flow source through a
-# hose. der(hose2.p) is compiled as 3.32758e8 Pa/s against the naive 3.32775e8 (5e-5 off).
+# hose. der(hose2.p) was compiled as 3.32758e8 Pa/s against the naive 3.32775e8 (5e-5 off).
 TWO_NODES_JOINED_BY_A_FLOW_SENSOR = CircuitSpec(
     parts=[Part(cls="Volume", name="volume1", params={"V": 0.001953125}),
            Part(cls="Volume", name="volume2", params={"V": 0.001953125}),
@@ -59,8 +57,5 @@ TWO_NODES_JOINED_BY_A_FLOW_SENSOR = CircuitSpec(
     inputs={})
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="nodes joined by an ideal flow sensor: the merged node's linear "
-                          "block keeps about five digits (open defect of the compiler)")
 def test_two_nodes_joined_by_a_flow_sensor():
     check(TWO_NODES_JOINED_BY_A_FLOW_SENSOR, np.random.default_rng(0), 2, Tally())

@@ -102,6 +102,23 @@ def test_process_pool_gives_the_serial_table_and_compiles_once_per_worker():
     assert (per_worker == 1).all() and len(per_worker) <= 2
 
 
+def test_a_killed_pool_worker_loses_no_finished_point(tmp_path):
+    """A worker killed mid-study breaks the whole process pool: the points it had in flight
+    run again on a new pool, the finished ones are kept, and the table equals the serial
+    one (the analytic drive of tests/studies/points.py)."""
+    marker = tmp_path / "killed"
+    study = drive_study(functools.partial(points.evaluate_or_kill, str(marker)))
+    with ProcessExecutor(workers=2) as executor:
+        result = run_study(study, executor, out_dir=tmp_path / "out")
+    assert marker.exists()  # a worker was killed mid-study
+    assert (result.table["status"] == "ok").all() and len(result.table) == 12
+    pd.testing.assert_frame_equal(result.results(), run_study(drive_study()).results())
+    for _, row in result.table.iterrows():
+        assert row["w_end"] == pytest.approx(analytic(row), rel=1e-7)
+    journal = (tmp_path / "out" / "points.jsonl").read_text().splitlines()
+    assert sorted(json.loads(line)["point"] for line in journal) == list(range(12))
+
+
 def test_a_failing_point_is_recorded_and_the_rest_complete(tmp_path):
     # J = 0 is outside the Parameter's range (J > 0): that point fails, the others run.
     design = from_points(points.design().factors, [
