@@ -32,12 +32,13 @@ class PID(Component):
     thesis's controller wound up at swash saturation before anti-windup was added.
 
     # Parameters
-    - `k` [1]: proportional gain (output units per error unit), > 0
-    - `Ti` [s]: integral time, > 0
-    - `Td` [s]: derivative time, >= 0 (0 disables the derivative)
-    - `Nd` [1]: derivative filter: the derivative acts up to about Nd/Td rad/s, > 0
-    - `Tt` [s]: tracking time of the anti-windup, > 0
-    - `y_min`, `y_max`: output limits
+    - `k` [1]: proportional gain (output units per error unit), > 0; default 1
+    - `Ti` [s]: integral time, > 0; default 1 s
+    - `Td` [s]: derivative time, >= 0 (0 disables the derivative); default 0
+    - `Nd` [1]: derivative filter: the derivative acts up to about Nd/Td rad/s, > 0;
+      default 10
+    - `Tt` [s]: tracking time of the anti-windup, > 0; default 1 s
+    - `y_min`, `y_max`: output limits; default none (-inf, inf)
 
     # Ports
     - `setpoint`, `measurement`: RealInputs; `y`: RealOutput
@@ -90,7 +91,7 @@ class PID(Component):
     def from_parallel(cls, name: str, kp: float, ki: float, kd: float = 0.0,
                       **parameters: float) -> PID:
         """A PID from parallel gains ``u = kp e + ki int(e) + kd de/dt``:
-        ``k = kp, Ti = kp/ki, Td = kd/kp``."""
+        ``k = kp, Ti = kp/ki, Td = kd/kp``; without `kd` a PI controller (Td = 0)."""
         if kp <= 0 or ki <= 0 or kd < 0:
             raise ParameterError(f"PID {name!r}: parallel gains need kp > 0, ki > 0, kd >= 0; "
                                  f"got kp = {kp}, ki = {ki}, kd = {kd}")

@@ -54,6 +54,51 @@ def test_parallel_gains_convert_to_ideal_form():
         PID.from_parallel("bad", kp=-1.0, ki=1.0)
 
 
+# The defaults the PID docstring states: k = 1, Ti = 1 s, Td = 0, Nd = 10, Tt = 1 s, no
+# limits. Each test below leaves all but one or two of them at their default and checks the
+# closed form of the docstring's equations with those values.
+def test_pid_defaults_make_a_pi_controller_with_unit_gain_and_integral_time():
+    e = 0.5
+    res = simulate(alone(PID("pid")), 3.0, dt=0.1,
+                   inputs={"pid.setpoint": 1.5, "pid.measurement": 1.5 - e},
+                   rtol=1e-10, atol=1e-12)
+    # y = k (e + e t / Ti) with k = 1, Ti = 1 s; Td = 0 leaves no derivative kick at t = 0.
+    np.testing.assert_allclose(res["pid.y"], e * (1.0 + res.t), rtol=1e-8)
+
+
+def test_pid_default_derivative_filter_ratio():
+    Td, slope = 0.5, 3.0
+    res = simulate(alone(PID("pid", Td=Td)), 1.0, dt=0.01,
+                   inputs={"pid.setpoint": TimeTable([0, 1], [0, slope]),
+                           "pid.measurement": 0.0}, rtol=1e-10, atol=1e-12)
+    # e = slope t: P = e, I = slope t^2 / (2 Ti), D = Td slope (1 - exp(-t Nd / Td)), Nd = 10.
+    expected = (slope * res.t + slope * res.t**2 / 2.0
+                + Td * slope * (1.0 - np.exp(-res.t * 10.0 / Td)))
+    np.testing.assert_allclose(res["pid.y"], expected, rtol=1e-6, atol=1e-9)
+
+
+def test_pid_default_tracking_time_of_the_anti_windup():
+    e, y_max = 2.0, 1.0
+    res = simulate(alone(PID("pid", y_min=0.0, y_max=y_max)), 6.0, dt=0.1,
+                   inputs={"pid.setpoint": e, "pid.measurement": 0.0},
+                   rtol=1e-10, atol=1e-12)
+    # Saturated from t = 0 (v(0) = k e = 2 > 1): dI/dt = e/Ti + (y_max - k (e + I))/(k Tt)
+    # = 1 - I with k = Ti = Tt = 1, so I = 1 - exp(-t) and v = k (e + I) = 3 - exp(-t).
+    assert np.all(res["pid.y"] == pytest.approx(y_max))
+    np.testing.assert_allclose(res["pid.unlimited"], 3.0 - np.exp(-res.t), rtol=1e-7)
+
+
+def test_parallel_gains_without_kd_make_a_pi_controller():
+    kp, ki, e = 2.0, 4.0, 0.5
+    pid = PID.from_parallel("pid", kp=kp, ki=ki)
+    assert pid.parameter_value("Td") == 0.0
+    res = simulate(alone(pid), 2.0, dt=0.05,
+                   inputs={"pid.setpoint": e, "pid.measurement": 0.0},
+                   rtol=1e-10, atol=1e-12)
+    # u = kp e + ki int(e) = kp e + ki e t: no derivative kick from the step of e at t = 0.
+    np.testing.assert_allclose(res["pid.y"], kp * e + ki * e * res.t, rtol=1e-8)
+
+
 def test_limits_must_be_ordered():
     with pytest.raises(ParameterError, match=r"Saturation 'sat'.*y_min = 2"):
         Saturation("sat", y_min=2.0, y_max=1.0)
