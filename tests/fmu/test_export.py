@@ -17,6 +17,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from hydrocomp.fmu import FmuExportError, compile_binary, export_fmu, write_sources
+from hydrocomp.fmu.model_description import derivative_name
 
 from .conftest import OscillatorModel, reference_solution, worst_relative_error
 
@@ -83,6 +84,15 @@ def test_model_description_lists_variables_with_units_and_structure(oscillator, 
     assert initial["sensor.energy"] == ["mass.position", "mass.velocity", "spring.stiffness"]
     assert initial["der(mass.velocity)"] == ["damper.damping", "force", "mass.position",
                                              "mass.velocity", "spring.stiffness", "time"]
+
+
+def test_derivative_names_count_the_order():
+    # The structured naming convention (FMI 2.0 section 2.2.9, the same grammar in FMI 3.0;
+    # `derivative_name`'s docstring): "der(name,N)" is the N-th time derivative of name and
+    # "der(name)" the first, so the derivative of a state named der(x) is der(x,2).
+    assert derivative_name("mass.position") == "der(mass.position)"
+    assert derivative_name("der(mass.position)") == "der(mass.position,2)"
+    assert derivative_name("der(mass.position,2)") == "der(mass.position,3)"
 
 
 @pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
