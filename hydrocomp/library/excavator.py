@@ -459,7 +459,8 @@ def _energy_accounts(s: System) -> None:
                          description="kinetic energy of the motor shaft and upper structure")
     s.equation(kinetic == 0.5 * s.inertia.symbol("J") * w_m**2)
     efficiency = s.variable("cumulative_efficiency", unit="1",
-                            description="E_out / E_in since the start (eq 2.21)")
+                            description="E_out / E_in since the start (eq 2.21); "
+                                        "E_out / 1 J while E_in < 1 J")
     s.equation(efficiency == energies["motor_shaft"] / ca.fmax(energies["pump_shaft"], 1.0))
 
 

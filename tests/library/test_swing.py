@@ -3,20 +3,26 @@ the four cases on the default work cycle."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pytest
 
+from hydrocomp import simulate
+from hydrocomp.components.efficiency import DEFAULT_REGULARIZATION
 from hydrocomp.design.lookup import DisplacementTable
+from hydrocomp.library import swing_study
 from hydrocomp.library.excavator import (
     TABLE8,
     SwingCase,
+    initial_conditions,
     study_gains,
+    swing_circuit,
     swing_plant,
     table8_gains,
 )
-from hydrocomp.library.swing_study import run_case
+from hydrocomp.library.swing_study import THESIS_TABLE11, format_table, plot_case, run_case
 
 CASES = [(c, m) for c in ("velocity", "position") for m in ("fixed", "variable")]
 RPM = math.pi / 30
@@ -141,3 +147,87 @@ def test_make_up_valve_keeps_the_line_above_vacuum(results, control, motor):
     assert res["hose.p"].min() > -0.1e6
     assert res.warnings == []  # no value outside its physical range (hydrocomp.monitors)
     assert summary["losses_J"]["makeup_loss"] >= 0  # a valve dissipates (lines.py)
+
+
+@pytest.mark.parametrize("control,motor", CASES)
+def test_summary_figures_are_those_of_the_trajectories(results, control, motor):
+    summary, res = results[(control, motor)]
+    # The tracking error in the units of the thesis's figures: rpm of motor speed (Fig 40)
+    # under velocity control, rad of swing angle (Fig 36) under position control.
+    if control == "velocity":
+        error, unit = (res["desired.y"] - res["motor_speed.w"]) / RPM, "rpm"
+    else:
+        error, unit = res["desired.y"] - res["swing_angle.angle"], "rad"
+    assert summary["tracking_unit"] == unit
+    assert summary["rms_error"] == pytest.approx(np.sqrt(np.mean(error**2)), rel=1e-12)
+    assert summary["max_abs_error"] == pytest.approx(np.max(np.abs(error)), rel=1e-12)
+    assert summary["final_error"] == pytest.approx(error[-1], rel=1e-12, abs=1e-12)
+    # Eq 2.21 over the whole cycle: E_out / E_in, the shaft energies of motor and pump.
+    e_in, e_out = res.final("energy.pump_shaft"), res.final("energy.motor_shaft")
+    assert (summary["E_in_J"], summary["E_out_J"]) == (e_in, e_out)
+    assert summary["cumulative_efficiency"] == pytest.approx(e_out / e_in, rel=1e-12)
+    assert res.final("cumulative_efficiency") == pytest.approx(e_out / e_in, rel=1e-12)
+
+
+def test_cumulative_efficiency_from_the_first_joule():
+    # The first millisecond on a grid fine enough to see E_in pass 1 J and 2 J (the pump
+    # delivers about 8 kW at the start of the position case).
+    case = SwingCase("position", "fixed")
+    res = simulate(swing_circuit(case).compile(), 1e-3, dt=1e-4,
+                   initial=initial_conditions(case.params), rtol=1e-10, atol=1e-10)
+    e_in, e_out = res["energy.pump_shaft"], res["energy.motor_shaft"]
+    started = e_in >= 1.0
+    assert np.any(started & (e_in < 2.0)) and np.any(~started)
+    # Eq 2.21 from the first joule of input on; before it the ratio is taken over 1 J, so
+    # that it starts at 0 instead of 0/0.
+    np.testing.assert_allclose(res["cumulative_efficiency"][started],
+                               e_out[started] / e_in[started], rtol=1e-12)
+    np.testing.assert_allclose(res["cumulative_efficiency"][~started], e_out[~started] / 1.0,
+                               rtol=1e-12, atol=1e-300)
+
+
+def test_case_plots_are_written(results, tmp_path):
+    # A smoke test: the figure's content is a picture; each case draws without an error.
+    for (control, motor), (_, res) in results.items():
+        plot_case(SwingCase(control, motor), res, tmp_path)
+        png = (tmp_path / f"{control}_{motor}.png").read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_study_report_tables_10_and_11(results, tmp_path, monkeypatch):
+    # The four cases are those of the fixture (both drag settings get the same ones here):
+    # what is checked is the bookkeeping of `run_all` and the text of `format_table`.
+    calls, plotted = [], []
+
+    def case_of_the_fixture(case, folder):
+        calls.append((case.params.regularization, case.control, case.motor, folder))
+        return results[(case.control, case.motor)]
+
+    def comparison(control, runs, out_dir):
+        plotted.append((control, calls[-1][0], sorted(runs), out_dir))
+
+    monkeypatch.setattr(swing_study, "run_case", case_of_the_fixture)
+    monkeypatch.setattr(swing_study, "plot_comparison", comparison)
+    report = swing_study.run_all(tmp_path)
+    # Trajectories and figures for the default zero-swash drag setting only (its docstring).
+    assert [c[3] for c in calls] == [tmp_path / f"{c}_{m}" for c, m in CASES] + [None] * 4
+    assert plotted == [(control, DEFAULT_REGULARIZATION, ["fixed", "variable"], tmp_path)
+                       for control in ("velocity", "position")]
+    assert report == json.loads((tmp_path / "summary.json").read_text())
+    # Table 10: what the variable motor saves against the fixed one under velocity control.
+    fixed, variable = results[("velocity", "fixed")][0], results[("velocity", "variable")][0]
+    saving = fixed["E_in_J"] - variable["E_in_J"]
+    output_difference = fixed["E_out_J"] - variable["E_out_J"]
+    setting = report["settings"]["default"]
+    assert setting["velocity_input_energy_saving_J"] == saving
+    assert setting["velocity_output_energy_difference_J"] == output_difference
+    text = format_table(report).splitlines()
+    # Table 11: one row per case, the efficiency in % under both settings, the thesis beside.
+    for control, motor in CASES:
+        summary = results[(control, motor)][0]
+        row = next(line for line in text if line.startswith(f"{control} PID, {motor} motor"))
+        percent = f"{100 * summary['cumulative_efficiency']:.2f}%"
+        assert row.split()[4:7] == [percent, percent, f"{THESIS_TABLE11[(control, motor)]:.2f}%"]
+    # Table 10 in kJ.
+    assert (f"default          input saved {saving / 1e3:8.1f}, "
+            f"output difference {output_difference / 1e3:8.1f}") in text[-3]
