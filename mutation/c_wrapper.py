@@ -34,8 +34,8 @@ sys.path.insert(0, str(ROOT / "mutation"))
 from run import copy_repository, load_config  # noqa: E402
 
 TEMPLATES = "hydrocomp/fmu/templates"
-TESTS = ["tests/fmu/test_state_machine.py", "tests/fmu/test_cosim_breakpoints.py",
-         "tests/fmu/test_export_instances.py"]
+TESTS = ["tests/fmu/test_solver.py", "tests/fmu/test_state_machine.py",
+         "tests/fmu/test_cosim_breakpoints.py", "tests/fmu/test_export_instances.py"]
 
 _MODE = re.compile(r"\bM_(?:INST|INIT|EVENT|CONT|STEP|TERM|ERR)\b")
 _COMPARISON = re.compile(r"(?<![<>=!-])(<=|>=|==|!=|<|>)(?![<>=])")
