@@ -18,6 +18,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Model,
+    FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
@@ -272,6 +273,64 @@ def test_fmi3_co_simulation_with_event_mode(oscillator, export_cache):
     fmu.freeInstance()
 
 
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_declared_ranges_include_their_bounds(oscillator, export_cache, fmi_version):
+    # FMI 2.0 section 2.2.7 and FMI 3.0's variable attributes: a value is valid when
+    # min <= value <= max. spring.stiffness is declared in [0, 1000] (its range in the model,
+    # the error message of `test_co_simulation_calling_sequence_and_value_errors`),
+    # cosim.tolerance in [1e-12, 1] (`export_fmu` refuses a default tolerance outside it).
+    path = export_cache(oscillator, "osc", fmi_version, "cs")
+    declared = {v.name: (float(v.min), float(v.max))
+                for v in fmpy.read_model_description(str(path)).modelVariables
+                if v.name in ("spring.stiffness", "cosim.tolerance")}
+    assert declared == {"spring.stiffness": (0.0, 1000.0), "cosim.tolerance": (1e-12, 1.0)}
+    for tolerance in (1e-12, 1.0):
+        inst = Instance(path, "cs")
+        inst.set(spring__stiffness=0.0)  # an error status would raise FMICallException
+        inst.set(spring__stiffness=1000.0)
+        if inst.fmi3:
+            inst.fmu.enterInitializationMode(tolerance=tolerance, startTime=0.0)
+        else:
+            inst.fmu.setupExperiment(tolerance=tolerance, startTime=0.0)
+            inst.fmu.enterInitializationMode()
+        inst.fmu.exitInitializationMode()
+        assert inst.get("spring.stiffness", "cosim.tolerance") == [1000.0, tolerance]
+        inst.free()
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_model_exchange_fmu_refuses_a_co_simulation_instance(oscillator, export_cache,
+                                                             fmi_version):
+    # An FMU exported for model exchange only has no co-simulation interface to instantiate
+    # (FMI 2.0 fmi2Instantiate / FMI 3.0 fmi3InstantiateCoSimulation return NULL).
+    path = export_cache(oscillator, "osc", fmi_version, "me")
+    md = fmpy.read_model_description(str(path))
+    assert md.coSimulation is None
+    slave = (FMU3Slave if fmi_version == "3.0" else FMU2Slave)(
+        guid=md.guid, unzipDirectory=fmpy.extract(str(path)),
+        modelIdentifier=md.modelExchange.modelIdentifier, instanceName="slave")
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        slave.instantiate()
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_a_step_of_exactly_the_internal_step_limit_is_taken(oscillator, export_cache,
+                                                             fmi_version):
+    # A step that needs more than 10^6 internal steps of cosim.max_step fails at once
+    # (README, co-simulation wrapper edges); one of exactly 10^6 is taken. max_step = 2^-20 s
+    # makes both the step and their ratio exact in binary.
+    limit, max_step = 1_000_000, 2.0**-20
+    inst = Instance(export_cache(oscillator, "osc", fmi_version, "cs"), "cs")
+    inst.set(cosim__max_step=max_step)
+    inst.initialize()
+    inst.fmu.doStep(0.0, limit * max_step)
+    assert inst.get("time") == [limit * max_step]
+    inst.expect_error(inst.fmu.doStep, limit * max_step,
+                      np.nextafter(limit * max_step, np.inf),
+                      match="needs more than 1000000 internal steps")
+    inst.free()
+
+
 # ------------------------------------------------------------------------------------------
 # FMU state, directional derivatives, tunable parameters
 
@@ -311,6 +370,23 @@ def test_fmu_state_is_saved_restored_and_serialized(oscillator, export_cache, fm
     assert inst.get("mass.position", "mass.velocity", "time") == first
     with pytest.raises(FMICallException):
         (fmu.deserializeFMUState if inst.fmi3 else fmu.deSerializeFMUstate)(b"\0" * len(data))
+    inst.free()
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_freeing_an_fmu_state_returns_a_null_pointer(oscillator, export_cache, fmi_version):
+    # FMI 2.0 section 2.1.8, fmi2FreeFMUstate: "If a null pointer is provided, the call is
+    # ignored. The function returns a null pointer in argument FMUstate." (fmi3FreeFMUState
+    # alike.) FMPy passes the state by reference, so the caller's pointer is the returned one.
+    inst = Instance(export_cache(oscillator, "osc", fmi_version, "cs"), "cs")
+    inst.initialize()
+    get_state = inst.fmu.getFMUState if inst.fmi3 else inst.fmu.getFMUstate
+    free_state = inst.fmu.freeFMUState if inst.fmi3 else inst.fmu.freeFMUstate
+    state = get_state()
+    assert state.value is not None
+    free_state(state)
+    assert state.value is None
+    free_state(state)  # a null pointer: ignored, no error status
     inst.free()
 
 
