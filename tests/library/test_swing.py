@@ -186,12 +186,34 @@ def test_cumulative_efficiency_from_the_first_joule():
                                rtol=1e-12, atol=1e-300)
 
 
-def test_case_plots_are_written(results, tmp_path):
-    # A smoke test: the figure's content is a picture; each case draws without an error.
+def test_case_plots_draw_the_trajectories_in_the_units_of_their_axes(results, tmp_path,
+                                                                    monkeypatch):
+    import matplotlib.pyplot as plt
+
+    figures = []
+    monkeypatch.setattr(plt, "close", figures.append)  # keep each figure to read it back
     for (control, motor), (_, res) in results.items():
         plot_case(SwingCase(control, motor), res, tmp_path)
         png = (tmp_path / f"{control}_{motor}.png").read_bytes()
         assert png[:8] == b"\x89PNG\r\n\x1a\n"
+        axes = figures[-1].axes
+        drawn = [[line.get_ydata() for line in ax.get_lines()] for ax in axes]
+        # The units of the axis labels: rpm or rad, MPa, degrees (pump swash x = alpha / 17
+        # deg, as in `test_table8_reading_in_ideal_form`), percent.
+        if control == "velocity":
+            tracked = [res["desired.y"] / RPM, res["motor_speed.w"] / RPM]
+        else:
+            tracked = [res["desired.y"], res["swing_angle.angle"]]
+        expected = [tracked, [res["hose.p"] / 1e6],
+                    [res["pump.swash_fraction"] * 17.0, np.degrees(res["motor.swash_angle"])],
+                    [res["cumulative_efficiency"] * 100.0]]
+        for ax, lines, wanted in zip(axes, drawn, expected, strict=True):
+            assert len(lines) == len(wanted), ax.get_ylabel()
+            for line, values in zip(lines, wanted, strict=True):
+                np.testing.assert_allclose(line, values, rtol=1e-12, err_msg=ax.get_ylabel())
+    monkeypatch.undo()
+    for figure in figures:
+        plt.close(figure)
 
 
 def test_study_report_tables_10_and_11(results, tmp_path, monkeypatch):
