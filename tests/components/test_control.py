@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hydrocomp import ParameterError, System, TimeTable, simulate
-from hydrocomp.components.control import PID, Saturation, StateSpaceController
+from hydrocomp.components.control import PID, FirstOrder, Saturation, StateSpaceController
 
 
 def alone(block) -> System:
@@ -128,3 +128,11 @@ def test_state_space_anti_windup_settles_the_integral_at_the_limit():
     wound = simulate(plain, 10.0, dt=0.5, inputs={"ctrl.setpoint": e,
                                                   "ctrl.measurement": 0.0})
     assert wound.final("ctrl.x0") == pytest.approx(e * 10.0, rel=1e-6)
+
+
+def test_first_order_lag_step_response_with_its_defaults():
+    # FirstOrder's docstring: T dy/dt = k u - y, defaults T = 0.1 s, k = 1, y(0) = 0; a unit
+    # step gives y = k (1 - exp(-t/T)).
+    res = simulate(alone(FirstOrder("lag")), 0.5, dt=0.01, inputs={"lag.u": 1.0},
+                   rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(res["lag.y"], 1.0 - np.exp(-res.t / 0.1), atol=1e-8)

@@ -12,6 +12,7 @@ import pytest
 
 from hydrocomp.components.efficiency import (
     DEFAULT_REGULARIZATION,
+    RAW_ZERO_SWASH,
     THESIS_MOTOR_LAW,
     THESIS_PUMP_LAW,
     ConstantEfficiency,
@@ -242,3 +243,20 @@ def test_efficiency_curves_example_writes_its_figures(tmp_path):
     for p in written:
         assert p.parent == tmp_path / "figures"
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("pressure", [1e6, 10e6, 30e6])
+def test_zero_swash_drag_of_the_thesis_pump(pressure):
+    # `Regularization` step 6: with the default the pump drags Cc mu w D / (1 - loss_limit)
+    # = 37.7 N m at zero swash and 2000 rpm (the thesis's coefficients, D = 140 cm^3/rev);
+    # the remaining pressure terms move it by less than 0.4 N m between 1 and 30 MPa. The
+    # drag opposes the rotation, and RAW_ZERO_SWASH fades it out at x = 0 as the thesis's raw
+    # form T = x D P / eta_t does.
+    displacement = 140e-6 / (2 * math.pi)
+    drag = DEFAULT_REGULARIZATION.zero_swash_drag(THESIS_PUMP_LAW, pressure, PUMP_SPEED, MU,
+                                                  displacement)
+    assert float(drag) == pytest.approx(37.7, abs=0.4)
+    assert float(DEFAULT_REGULARIZATION.zero_swash_drag(
+        THESIS_PUMP_LAW, pressure, -PUMP_SPEED, MU, displacement)) == pytest.approx(-drag)
+    assert float(RAW_ZERO_SWASH.zero_swash_drag(THESIS_PUMP_LAW, pressure, PUMP_SPEED, MU,
+                                                displacement)) == 0.0

@@ -89,3 +89,12 @@ def test_source_configuration_errors():
         TableSource("t", table=np.ones(3))
     with pytest.raises(ParameterError, match="unknown parameter"):
         SpeedSource("s", w=1.0)
+
+
+def test_torque_source_default_is_no_load():
+    # TorqueSource's docstring: `torque` defaults to 0, so a spinning inertia keeps its speed.
+    s = System("coast")
+    s.add(Inertia("inertia", J=2.0, w_start=3.0), TorqueSource("load"))
+    s.connect(s.inertia.flange_b, s.load.flange)
+    res = simulate(s, 1.0, dt=0.1, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(res["inertia.w"], 3.0, rtol=1e-12)
