@@ -3,13 +3,14 @@ the held-targets alternative, and Tables 10-11 under both zero-swash drag settin
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 from scipy.integrate import cumulative_trapezoid
 
-from hydrocomp import simulate
+from hydrocomp import TimeTable, simulate
 from hydrocomp.components.efficiency import (
     DEFAULT_REGULARIZATION,
     RAW_ZERO_SWASH,
@@ -114,6 +115,16 @@ def test_rescaled_cycle_keeps_the_shape():
     assert robust.speed.values.max() == pytest.approx(1400 * RPM)
     np.testing.assert_array_equal(robust.speed.times, cycle.speed.times)
     np.testing.assert_array_equal(robust.load_torque.values, cycle.load_torque.values)
+
+
+def test_rescaling_needs_a_speed_range():
+    cycle = work_cycle()
+    flat = dataclasses.replace(cycle, speed=TimeTable(cycle.speed.times,
+                                                      np.full(cycle.speed.times.size, 1.0)))
+    with pytest.raises(ValueError, match=r"constant \(9.5 rpm\), there is no range"):
+        flat.rescaled_speed(600.0, 1400.0)
+    with pytest.raises(ValueError, match="need 0 <= low_rpm < high_rpm, got 1400.0, 600.0"):
+        cycle.rescaled_speed(1400.0, 600.0)
 
 
 def test_zero_swash_drag_is_an_explicit_parameter():
