@@ -16,6 +16,7 @@ from hydrocomp.library import swing_study
 from hydrocomp.library.excavator import (
     TABLE8,
     SwingCase,
+    computed_table,
     initial_conditions,
     study_gains,
     swing_circuit,
@@ -118,6 +119,21 @@ def test_thesis_table_interpolates_its_own_values():
     f = table.interpolant()
     assert float(f([0.5, 50.0])) == pytest.approx(0.9143)
     assert float(f([1.0, 400.0])) == pytest.approx(0.9571)
+
+
+def test_computed_table_on_a_requested_grid():
+    table = computed_table(speed_ratios=[0.5, 1.0], torques=[100.0, 300.0])
+    np.testing.assert_array_equal(table.speed_ratios, [0.5, 1.0])
+    np.testing.assert_array_equal(table.torques, [100.0, 300.0])
+    # Table 3 (DisplacementTable.thesis) has the motor at full displacement at half speed;
+    # the optimum agrees. At the top speed ratio the pump is at full swash, its flow the
+    # limit (the thesis reads 0.9857 and 0.9643 there, the computed optimum 0.969 and 0.923).
+    thesis = DisplacementTable.thesis().interpolant()
+    assert [float(thesis([0.5, T])) for T in (100.0, 300.0)] == [1.0, 1.0]
+    # (an interior-point optimum: at its bound to 1e-6)
+    np.testing.assert_allclose(table.motor_fraction[0], 1.0, rtol=1e-6)
+    assert list(table.status[1]) == ["flow-limited", "flow-limited"]
+    np.testing.assert_allclose(table.pump_fraction[1], 1.0, rtol=1e-6)
 
 
 def test_schedule_is_indexed_by_the_filtered_motor_torque(results):
