@@ -9,12 +9,13 @@ import math
 import numpy as np
 import pytest
 
-from hydrocomp import simulate
+from hydrocomp import System, simulate
 from hydrocomp.components.efficiency import DEFAULT_REGULARIZATION
 from hydrocomp.design.lookup import DisplacementTable
 from hydrocomp.library import swing_study
 from hydrocomp.library.excavator import (
     TABLE8,
+    MotorDisplacementSchedule,
     SwingCase,
     computed_table,
     initial_conditions,
@@ -119,6 +120,21 @@ def test_thesis_table_interpolates_its_own_values():
     f = table.interpolant()
     assert float(f([0.5, 50.0])) == pytest.approx(0.9143)
     assert float(f([1.0, 400.0])) == pytest.approx(0.9571)
+
+
+@pytest.mark.parametrize("pressure", [10e6, 31.5e6, 40e6])
+def test_schedule_pressure_override_with_its_defaults(pressure):
+    # MotorDisplacementSchedule's equations with its defaults: override angle 6.5 deg (the
+    # thesis's, velocity control) over the 17 deg swash range, raised smoothly around 31.5 MPa
+    # with width 0.5 MPa, on top of Table 3's 0.1714 at speed ratio 0.25 and 50 N m (a grid
+    # point, where the table is exact and far enough below 1 that nothing is clamped).
+    s = System("schedule_alone")
+    s.add(MotorDisplacementSchedule("schedule", table=DisplacementTable.thesis()))
+    res = simulate(s, 1.0, dt=0.5, inputs={"schedule.speed": 0.25 * 2000 * RPM,
+                                           "schedule.torque": 50.0,
+                                           "schedule.pressure": pressure})
+    override = 6.5 / 17.0 * 0.5 * (1.0 + math.tanh((pressure - 31.5e6) / 0.5e6))
+    np.testing.assert_allclose(res["schedule.y"], 0.1714 + override, rtol=1e-12)
 
 
 def test_computed_table_on_a_requested_grid():
