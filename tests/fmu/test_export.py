@@ -95,6 +95,19 @@ def test_derivative_names_count_the_order():
     assert derivative_name("der(mass.position,2)") == "der(mass.position,3)"
 
 
+def test_model_identifier_is_a_c_identifier(tmp_path):
+    # FMI 2.0 and 3.0: the modelIdentifier names the binary and prefixes the C functions, so
+    # it must be a valid C identifier. A model's name is turned into one: every character
+    # other than an ASCII letter, digit or underscore becomes "_", and a leading digit gets
+    # a prefix.
+    path = export_fmu(OscillatorModel("2-mass drive v1.0"), tmp_path / "named.fmu", "2.0", "cs")
+    assert validate_fmu(str(path)) == []
+    md = fmpy.read_model_description(str(path))
+    assert md.coSimulation.modelIdentifier == "m_2_mass_drive_v1_0"
+    result = fmpy.simulate_fmu(str(path), stop_time=0.1, output=["mass.position"])
+    assert result["time"][-1] == pytest.approx(0.1)
+
+
 @pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
 def test_model_exchange_matches_reference(oscillator, export_cache, fmi_version):
     """With a constant force the error is CVODE's own (2e-8 measured); with the ramp it is
