@@ -6,9 +6,12 @@ Error measure throughout: for each trajectory, max_t |fmu(t) - reference(t)| / m
 
 from __future__ import annotations
 
+import inspect
+import shlex
 import shutil
 import zipfile
 from pathlib import Path
+from signal import SIGKILL
 
 import casadi as ca
 import fmpy
@@ -17,6 +20,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from hydrocomp.fmu import FmuExportError, compile_binary, export_fmu, write_sources
+from hydrocomp.fmu import export as export_module
 from hydrocomp.fmu.model_description import derivative_name
 
 from .conftest import OscillatorModel, reference_solution, worst_relative_error
@@ -203,6 +207,36 @@ def test_missing_compiler_is_named(oscillator, tmp_path, monkeypatch):
     monkeypatch.setenv("PATH", str(tmp_path))
     with pytest.raises(FmuExportError, match="no C compiler found.*cc, gcc, clang"):
         export_fmu(oscillator, tmp_path / "x.fmu")
+
+
+def test_compiler_output_is_a_warning_at_the_callers_line(oscillator, tmp_path):
+    # A compiler that prints something (here a wrapper around cc) has export_fmu warn with
+    # its output, attributed to the line that called export_fmu (stacklevel 2).
+    compiler = shlex.join(["sh", "-c", 'echo "note: from the wrapper" >&2; exec cc "$@"',
+                           "cc"])
+    with pytest.warns(UserWarning, match="note: from the wrapper") as caught:
+        line = inspect.currentframe().f_lineno + 1
+        export_fmu(oscillator, tmp_path / "noisy.fmu", "2.0", "cs", compiler=compiler)
+    assert {(w.filename, w.lineno) for w in caught} == {(__file__, line)}
+
+
+def test_a_compiler_that_fails_to_start_stops_the_ones_already_running(tmp_path,
+                                                                      monkeypatch):
+    # The sources compile concurrently: when one compiler process cannot be started, those
+    # already running are killed and waited for, and the error names the compiler.
+    started = []
+
+    def popen(command, **options):
+        if started:
+            raise OSError("no more processes")
+        started.append(real_popen(["sleep", "30"], **options))
+        return started[-1]
+
+    real_popen = export_module.subprocess.Popen
+    monkeypatch.setattr(export_module.subprocess, "Popen", popen)
+    with pytest.raises(FmuExportError, match="could not be run: no more processes"):
+        export_module._run_all([["cc", "a.c"], ["cc", "b.c"]])
+    assert started[0].returncode == -SIGKILL
 
 
 def test_algebraic_loop_is_refused(tmp_path):

@@ -368,8 +368,11 @@ def test_fmu_state_is_saved_restored_and_serialized(oscillator, export_cache, fm
     for k in range(10, 20):
         fmu.doStep(k * 0.1, 0.1)
     assert inst.get("mass.position", "mass.velocity", "time") == first
-    with pytest.raises(FMICallException):
-        (fmu.deserializeFMUState if inst.fmi3 else fmu.deSerializeFMUstate)(b"\0" * len(data))
+    # Bytes of the right size that the FMU did not write are refused: all zeros (what a
+    # freed state's tag is reset to), or small integers where the state's tag is kept.
+    for forged in (b"\0" * len(data), (1).to_bytes(4, "little") + b"\0" * (len(data) - 4)):
+        with pytest.raises(FMICallException):
+            deserialize(forged)
     inst.free()
 
 
