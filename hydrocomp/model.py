@@ -594,7 +594,7 @@ def _solve_linear_block(coeff: ca.SX, rest: ca.SX, reference: _ReferencePoint
     Gaussian elimination with complete pivoting, the pivots chosen numerically on the
     equilibrated matrix (rows and columns scaled in powers of two) at several reference
     points and then fixed in the symbolic expression. CasADi's own symbolic `solve` uses a
-    Gram-Schmidt QR without pivoting: on the blocks of hydraulic nodes (``der(p) = K/V q``,
+    QR factorization without pivoting: on the blocks of hydraulic nodes (``der(p) = K/V q``,
     coefficients 1e13 beside flow balances with coefficients 1) its solution kept about
     five digits, so that flows cancelling at a node left a pressure derivative of 1e3 Pa/s
     where the exact one is 0. Elimination with unit-coefficient pivots first reproduces

@@ -20,7 +20,6 @@ from typing import Any, Union
 
 import casadi as ca
 import numpy as np
-import scipy.optimize
 
 from .component import Component, TimeTable
 from .errors import InitializationError, SimulationError
@@ -381,15 +380,12 @@ def _grid(t_end: float | None, t: Sequence[float] | None, dt: float | None,
 
 def consistent_algebraics(model: Model, x0: np.ndarray, u0: np.ndarray, table0: np.ndarray,
                           p: np.ndarray, t0: float, z_guess: np.ndarray) -> np.ndarray:
-    """Solve ``0 = g(t0, x0, z, u0, p)`` for z from the start values.
+    """Solve ``0 = g(t0, x0, z, u0, p)`` for z from the start values (Newton's method).
 
     The unknowns are scaled by their nominal values and each equation by its largest
     Jacobian entry at the start values, so that the tolerance is relative: unscaled, a
-    pressure balance near 20 MPa cannot meet an absolute 1e-10 Pa (its rounding is 4e-9 Pa)
-    and converged only by luck. Newton's method first; where it fails from the start
-    values, Powell's hybrid trust-region method (MINPACK's hybrj, through SciPy) finds a
-    point from which Newton converges: plain Newton cycles on square-root laws (for an
-    orifice between two nodes the step from a pressure error e lands on -e).
+    pressure balance near 20 MPa cannot meet an absolute 1e-10 Pa (its rounding is about
+    4e-9 Pa) and converged only when the rounding happened to cancel.
     """
     if model.nz == 0:
         return np.zeros(0)
@@ -412,17 +408,7 @@ def consistent_algebraics(model: Model, x0: np.ndarray, u0: np.ndarray, table0: 
     try:
         return np.array(finder(z_guess / z_nominal, other)).ravel() * z_nominal
     except RuntimeError as exc:
-        first_failure = exc
-    scaled_jac = scaled.factory("g_scaled_jac", ["i0", "i1"], ["jac:o0:i0"])
-    with np.errstate(all="ignore"):
-        trust = scipy.optimize.root(
-            lambda v: np.array(scaled(v, other), dtype=float).ravel(), z_guess / z_nominal,
-            jac=lambda v: np.array(scaled_jac(v, other), dtype=float), method="hybr")
-    try:
-        if np.all(np.isfinite(trust.x)):
-            return np.array(finder(trust.x, other)).ravel() * z_nominal
-    except RuntimeError:
-        pass
+        failure = exc
     residual = np.array(g(z_guess, other)).ravel()
     worst = np.argsort(-np.abs(residual))[:5]
     detail = ", ".join(f"{model.algebraic_names[i]} (residual {residual[i]:.3g})"
@@ -431,7 +417,7 @@ def consistent_algebraics(model: Model, x0: np.ndarray, u0: np.ndarray, table0: 
         f"model {model.name!r}: no consistent initial values for the algebraic "
         f"variables at t = {t0} s; largest residuals at the start values: {detail}. "
         f"Give better start values with initial={{...}}. "
-        f"({str(first_failure).splitlines()[-1]})")
+        f"({str(failure).splitlines()[-1]})")
 
 
 # `hydrocomp.events` registers (declares_events(system), simulate_with_events): systems

@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from hydrocomp import ParameterError, System, simulate
+from hydrocomp import ParameterError, System, simulate, steady_state
 from hydrocomp.components import (
     FlowSensor,
     FlowSource,
     Hose,
     LaminarLeakage,
+    Orifice,
     PressureSensor,
     PressureSource,
     ReliefValve,
@@ -113,6 +114,56 @@ def test_laminar_leakage():
     assert r["leak.q"] == pytest.approx(k * 19e6, rel=1e-12)
     assert r["leak.port_b.q"] == pytest.approx(-k * 19e6, rel=1e-12)
     assert r["leak.dp"] == pytest.approx(19e6)
+
+
+def orifice_flow(dp: float, area: float, cd: float = 0.61, rho: float = 870.0,
+                 laminar_drop: float = 1e4) -> float:
+    """The orifice equation of lines.py: q = Cd A sqrt(2/rho) dp / (dp^2 + d^2)^(1/4)."""
+    return cd * area * math.sqrt(2 / rho) * dp / (dp**2 + laminar_drop**2) ** 0.25
+
+
+@pytest.mark.parametrize("dp", [-20e6, -1e4, 0.0, 3e3, 1e6, 35e6])
+def test_orifice_characteristic(dp):
+    area = 1e-5
+    r = static(between(Orifice("orifice", area=area), dp, 0.0))
+    assert r["orifice.q"] == pytest.approx(orifice_flow(dp, area), rel=1e-12, abs=1e-18)
+    if abs(dp) >= 1e6:
+        # Turbulent limit: Bernoulli's q = Cd A sqrt(2 |dp| / rho) sign(dp), within
+        # (d/dp)^2 / 4 = 2.5e-5 at 1 MPa.
+        turbulent = 0.61 * area * math.sqrt(2 * abs(dp) / 870.0) * math.copysign(1, dp)
+        assert r["orifice.q"] == pytest.approx(turbulent, rel=3e-5)
+
+
+def test_two_orifices_in_series_share_the_drop_as_the_inverse_squares_of_their_areas():
+    # Junction without storage: one nonlinear algebraic equation. In the turbulent limit
+    # dp_i = rho/2 (q / (Cd A_i))^2, so dp_1 / dp_2 = (A_2 / A_1)^2 and the pair passes
+    # Cd A_eq sqrt(2 dp / rho) with 1/A_eq^2 = 1/A_1^2 + 1/A_2^2.
+    a1, a2 = 2e-5, 1e-5
+    s = System("series")
+    s.add(PressureSource("a", pressure=21e6), Orifice("o1", area=a1), Orifice("o2", area=a2),
+          Tank("b"))
+    s.connect(s.a.port, s.o1.port_a)
+    s.connect(s.o1.port_b, s.o2.port_a)
+    s.connect(s.o2.port_b, s.b.port)
+    model = s.compile()
+    assert model.nx == 0 and model.nz >= 1
+    point = steady_state(model)  # the algebraic loop solved from the start values
+    z = [point[n] for n in model.algebraic_names]
+    r = dict(zip(model.observable_names, np.array(model.observe_function(
+        0.0, [], z, [], [], model.p0)).ravel()))
+    assert r["o1.dp"] / r["o2.dp"] == pytest.approx((a2 / a1) ** 2, rel=1e-4)
+    a_eq = 1 / math.sqrt(1 / a1**2 + 1 / a2**2)
+    assert r["o1.q"] == pytest.approx(0.61 * a_eq * math.sqrt(2 * 21e6 / 870), rel=1e-4)
+    # Exactly, each flow is the orifice equation of its own drop.
+    assert r["o1.q"] == pytest.approx(orifice_flow(r["o1.dp"], a1), rel=1e-10)
+    assert r["o2.q"] == pytest.approx(orifice_flow(r["o2.dp"], a2), rel=1e-10)
+
+
+def test_orifice_parameters_are_checked():
+    with pytest.raises(ParameterError, match="area"):
+        Orifice("o", area=0.0)
+    with pytest.raises(ParameterError, match="discharge_coefficient"):
+        Orifice("o", discharge_coefficient=1.5)
 
 
 @pytest.mark.parametrize("dp, expected", [

@@ -13,6 +13,7 @@ import scipy.integrate
 from hydrocomp import compile, simulate
 from hydrocomp.flatten import flatten
 from hydrocomp.monitors import PhysicalRangeWarning
+from hydrocomp.simulate import consistent_algebraics
 
 from .circuits import CircuitSpec
 from .naive import NaiveRoute, NaiveRouteError
@@ -70,8 +71,9 @@ def _random_state(model, rng: np.random.Generator) -> np.ndarray:
 
 
 def _compiled_algebraic(model, x, u) -> np.ndarray:
-    """z from the compiled model's own algebraic equations (Newton from the start guess,
-    converged when the step is below 1e-13 of the nominal values)."""
+    """z from the compiled model's own algebraic equations: Newton from the start guess
+    until the step is below 1e-13 of the nominal values; where that diverges (an orifice
+    junction far from its start value), from `simulate`'s initialization."""
     if model.nz == 0:
         return model.z0
     g = ca.Function("g", [model.z], [ca.substitute(
@@ -79,14 +81,29 @@ def _compiled_algebraic(model, x, u) -> np.ndarray:
         ca.vertcat(ca.DM(x), ca.DM(u), ca.DM(model.p0), 0))])
     jac = g.jacobian()
     nominal = np.array([model.info(n).nominal for n in model.algebraic_names])
-    z = model.z0.copy()
-    for _ in range(50):
-        step = np.linalg.solve(np.array(jac(z, 0), dtype=float),
-                               -np.array(g(z), dtype=float).ravel())
-        z += step
-        if np.all(np.abs(step) <= 1e-13 * (np.abs(z) + nominal)):
-            return z
-    raise AssertionError(f"the compiled algebraic equations did not converge at x = {x}")
+
+    def newton(z: np.ndarray) -> np.ndarray | None:
+        with np.errstate(all="ignore"):
+            for _ in range(50):
+                try:
+                    step = np.linalg.solve(np.array(jac(z, 0), dtype=float),
+                                           -np.array(g(z), dtype=float).ravel())
+                except np.linalg.LinAlgError:
+                    return None
+                z = z + step
+                if not np.all(np.isfinite(z)):
+                    return None
+                if np.all(np.abs(step) <= 1e-13 * (np.abs(z) + nominal)):
+                    return z
+        return None
+
+    z = newton(model.z0.copy())
+    if z is None:
+        z = newton(consistent_algebraics(model, np.asarray(x, float), np.asarray(u, float),
+                                         np.zeros(0), model.p0, 0.0, model.z0))
+    if z is None:
+        raise AssertionError(f"the compiled algebraic equations did not converge at x = {x}")
+    return z
 
 
 def check(spec: CircuitSpec, rng: np.random.Generator, points: int, tally: Tally) -> None:
@@ -197,7 +214,12 @@ def check_trajectory(spec: CircuitSpec, rng: np.random.Generator, horizon: float
     reference = scipy.integrate.solve_ivp(rhs, (0.0, horizon), x0, method="Radau",
                                           jac=jacobian, t_eval=grid, rtol=1e-9,
                                           atol=1e-9 * nominal)
-    assert reference.success, f"the naive route's integration failed: {reference.message}"
+    if not reference.success:
+        # Radau on derivatives from a Gauss-Newton solve can stall on the stiffest
+        # circuits (step below the spacing of floating-point times) where CVODES or IDAS
+        # did not: no reference, so no comparison; counted, and bounded by the caller.
+        tally.features["naive route could not integrate"] += 1
+        return
     problems = []
     for k, name in enumerate(naive.given_names):
         a, b = compiled[name], reference.y[k]

@@ -128,9 +128,16 @@ class NaiveRoute:
 
         G, J, D, row = evaluate(y)
         norm = np.abs(G / row).max(initial=0.0)
+        refinements = 0
         for _ in range(max_iter):
-            if norm < 1e-13:
+            # Converged in the scaled residual, a few more full steps refine the unknowns
+            # whose rows are dominated by large coefficients (a gear ratio times a speed
+            # derivative): their residual is already below 1e-13 of the row, their error
+            # not yet below 1e-13 of their own scale.
+            refining = norm < 1e-13
+            if norm == 0 or (refining and refinements == 3):
                 break
+            refinements += refining
             step = D * scipy.linalg.lstsq(J, -G / row, cond=1e-13, lapack_driver="gelsy")[0]
             # Backtracking on the sum of squares in this iterate's row scaling, for which
             # the Gauss-Newton step is a descent direction.
@@ -139,9 +146,11 @@ class NaiveRoute:
             while True:
                 G_new, J_new, D_new, row_new = evaluate(y + lam * step)
                 merit_new = np.sum((G_new / row) ** 2)
-                if np.isfinite(merit_new) and (merit_new < merit or lam < 1e-6):
+                if refining or (np.isfinite(merit_new) and (merit_new < merit or lam < 1e-6)):
                     break
                 lam /= 4
+            if refining and not merit_new <= merit:
+                break
             converged_step = np.all(np.abs(lam * step) <= 1e-15 * D)
             y, G, J, D, row = y + lam * step, G_new, J_new, D_new, row_new
             norm = np.abs(G / row).max(initial=0.0)

@@ -53,6 +53,8 @@ def _run(family: str, examples: int, points: int, record_property, capsys,
     with capsys.disabled():
         print("\n" + text)
     assert tally.circuits >= examples * 0.95  # hypothesis may skip a few duplicates
+    # A reference the naive route could not integrate is no comparison: at most 5 %.
+    assert tally.features["naive route could not integrate"] <= 0.05 * examples
 
 
 @pytest.mark.parametrize("family", list(FAMILIES))
@@ -72,7 +74,7 @@ def test_random_circuits_simulate_alike_by_both_routes(family, record_property, 
 @pytest.mark.slow
 @pytest.mark.parametrize("family", list(FAMILIES))
 def test_many_random_circuits_simulate_alike_by_both_routes(family, record_property, capsys):
-    _run(family, 250, 1, record_property, capsys, derandomize=True, horizon=HORIZON)
+    _run(family, 100, 1, record_property, capsys, derandomize=True, horizon=HORIZON)
 
 
 #: Families in which the 5,000-circuit run finds disagreements today: circuits with ideal

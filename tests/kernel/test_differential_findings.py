@@ -1,8 +1,10 @@
 """Circuits on which the differential test (test_differential.py) found the compiled model
-and the naive route to disagree, kept as they were printed, as regression tests.
+and the naive route to disagree, kept as they were printed, as regression tests. The
+first two were defects of the compiler, the last two of the test harness (the naive route's
+accuracy, the compiled route's start values).
 
-Both came from the symbolic solve of the linear block of a merged node: CasADi's `solve`
-(Gram-Schmidt QR, no pivoting) kept about five digits of it. The block is now solved by
+The compiler's two came from the symbolic solve of the linear block of a merged node:
+CasADi's `solve` (QR without pivoting) kept about five digits of it. The block is now solved by
 Gaussian elimination with pivots chosen at several reference points
 (`hydrocomp.model._solve_linear_block`).
 """
@@ -59,3 +61,44 @@ TWO_NODES_JOINED_BY_A_FLOW_SENSOR = CircuitSpec(
 
 def test_two_nodes_joined_by_a_flow_sensor():
     check(TWO_NODES_JOINED_BY_A_FLOW_SENSOR, np.random.default_rng(0), 2, Tally())
+
+
+# Found by the slow run (rotational family): a gear of ratio 195 between inertias and a
+# constant speed source, so every torque is 0. The naive route gave 1.07e-6 N m at the
+# gear: converged in its scaled residual (1e-13 of a row with the ratio in it) before its
+# speed derivative was below 1e-9 rad/s^2; it now refines a few steps past convergence.
+GEARED_INERTIAS_AT_A_PRESCRIBED_SPEED = CircuitSpec(
+    parts=[Part(cls="Inertia", name="inertia1", params={"J": 6.028861400147856}),
+           Part(cls="Inertia", name="inertia2", params={"J": 1.0}),
+           Part(cls="IdealGear", name="idealgear1", params={"ratio": 195.25}),
+           Part(cls="SpeedSource", name="speedsource1", params={"speed": 5.0}),
+           Part(cls="Inertia", name="inertia3", params={"J": 1.0})],
+    connections=[["inertia1.flange_a", "inertia2.flange_a", "idealgear1.flange_a"],
+                 ["idealgear1.flange_b", "speedsource1.flange"],
+                 ["inertia3.flange_a"]],
+    inputs={})
+
+
+def test_geared_inertias_at_a_prescribed_speed():
+    check(GEARED_INERTIAS_AT_A_PRESCRIBED_SPEED, np.random.default_rng(0), 2, Tally())
+
+
+# Found by the slow run (hydraulic family): a junction between two orifices fed by a flow
+# source, the larger orifice to a volume at 19 MPa. An undamped Newton from the start
+# values (0 Pa at the junction) did not converge; the compiled model's z now comes from
+# simulate's own initialization.
+ORIFICE_JUNCTION_FED_BY_A_FLOW_SOURCE = CircuitSpec(
+    parts=[Part(cls="Tank", name="tank1", params={}),
+           Part(cls="Tank", name="tank2", params={}),
+           Part(cls="Volume", name="volume1", params={"V": 0.001953125}),
+           Part(cls="Orifice", name="orifice1", params={"area": 2e-05}),
+           Part(cls="Orifice", name="orifice2", params={"area": 1e-06}),
+           Part(cls="FlowSource", name="flowsource1", params={"flow": 0.0001})],
+    connections=[["tank1.port", "orifice2.port_b"], ["tank2.port"],
+                 ["volume1.port", "orifice1.port_a"],
+                 ["orifice1.port_b", "orifice2.port_a", "flowsource1.port"]],
+    inputs={})
+
+
+def test_orifice_junction_fed_by_a_flow_source():
+    check(ORIFICE_JUNCTION_FED_BY_A_FLOW_SOURCE, np.random.default_rng(0), 2, Tally())

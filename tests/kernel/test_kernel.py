@@ -362,6 +362,47 @@ def test_failed_initialization_names_the_algebraic_variable():
         simulate(s, 1.0)
 
 
+class OrificeJunction(Component):
+    """A pressure state x [Pa] and a junction pressure z between two equal orifices, one
+    from x, one to zero: dp = x - z and r(dp) = r(z) with the regularized root
+    r(e) = e / (e^2 + d^2)^(1/4), d = 1e4 Pa, so that z = dp = x / 2."""
+
+    def build(self) -> None:
+        x = self.variable("x", unit="Pa", start=1.5e7, nominal=1e7)
+        z = self.variable("z", unit="Pa", start=0.0, nominal=1e7)
+        dp = self.variable("dp", unit="Pa", nominal=1e7)
+
+        def root(e):
+            return e / (e**2 + 1e8) ** 0.25
+
+        self.equations(der(x) == -x, dp == x - z, root(dp) == root(z))
+
+
+def test_initialization_tolerance_is_relative_to_the_nominal_values():
+    model = OrificeJunction("junction").compile()
+    assert model.nz == 2
+    starts = np.linspace(0.2e6, 30e6, 60)
+    # Unscaled, Newton's absolute 1e-10 is below the residual's rounding at these
+    # pressures (the cause of orifice circuits refused at random starting pressures).
+    g = ca.Function("g", [model.z, model.x], [model.alg])
+    absolute = ca.rootfinder("absolute", "newton", g,
+                             {"error_on_fail": True, "max_iter": 100, "abstol": 1e-10})
+    refused = 0
+    for x0 in starts:
+        try:
+            absolute(model.z0, x0)
+        except RuntimeError:
+            refused += 1
+    assert refused > 0
+    for x0 in starts:
+        res = simulate(model, 1e-3, dt=1e-4, initial={"x": x0}, rtol=1e-10, atol=1e-10)
+        # z = x / 2 = x0 exp(-t) / 2 along the whole run, the start included (to the
+        # integrator's atol, 1e-10 of the nominal 1e7 Pa: 1e-8 of the lowest start).
+        np.testing.assert_allclose(res["z"], x0 / 2 * np.exp(-res.t), rtol=1e-7)
+        # Initialization: Newton's 1e-10 on residuals scaled to the nominal 1e7 Pa.
+        assert res["z"][0] == pytest.approx(x0 / 2, abs=1e-10 * 1e7)
+
+
 def test_linear_model_converts_to_python_control():
     control = pytest.importorskip("control")
     lin = linearize(nonlinear_plant(), {"volume.p": 3e6, "shaft.w": 40.0},
