@@ -159,6 +159,13 @@ def test_two_orifices_in_series_share_the_drop_as_the_inverse_squares_of_their_a
     assert r["o2.q"] == pytest.approx(orifice_flow(r["o2.dp"], a2), rel=1e-10)
 
 
+def test_orifice_defaults_are_a_5_mm_sharp_edged_bore_in_mineral_oil():
+    # Docstring of lines.Orifice: A = pi (5 mm)^2 / 4, Cd = 0.61, rho = 870 kg/m^3, d = 1e4 Pa.
+    r = static(between(Orifice("orifice"), 2e6, 0.0))
+    assert r["orifice.q"] == pytest.approx(
+        orifice_flow(2e6, math.pi * 0.005**2 / 4, 0.61, 870.0, 1e4), rel=1e-12)
+
+
 def test_orifice_parameters_are_checked():
     with pytest.raises(ParameterError, match="area"):
         Orifice("o", area=0.0)

@@ -403,6 +403,21 @@ def test_initialization_tolerance_is_relative_to_the_nominal_values():
         assert res["z"][0] == pytest.approx(x0 / 2, abs=1e-10 * 1e7)
 
 
+class TwoRoots(Component):
+    """z^2 = x^2 has the roots z = x and z = -x; the start value picks the branch."""
+
+    def build(self) -> None:
+        x = self.variable("x", unit="Pa", start=1.5e7, nominal=1e7)
+        z = self.variable("z", unit="Pa", start=-1.4e7, nominal=1e7)
+        self.equations(der(x) == -x, z * z == x * x)
+
+
+def test_initialization_starts_from_the_start_values_and_keeps_their_branch():
+    res = simulate(TwoRoots("roots"), 1e-3, dt=1e-4, rtol=1e-10, atol=1e-10)
+    # z = -x = -1.5e7 exp(-t): Newton from z = -1.4e7 stays on the negative root.
+    np.testing.assert_allclose(res["z"], -1.5e7 * np.exp(-res.t), rtol=1e-7)
+
+
 def test_linear_model_converts_to_python_control():
     control = pytest.importorskip("control")
     lin = linearize(nonlinear_plant(), {"volume.p": 3e6, "shaft.w": 40.0},
