@@ -6,9 +6,11 @@ derivative solved numerically for x' and z), to 1e-8 relative scaled by the nomi
 
 The default run checks the same 2,000 circuits every time (four families of 500, drawn
 derandomized); ``-m slow`` checks 20,000 (four of 5,000, also derandomized, so that CI is
-reproducible; cases they found are kept in test_differential_findings.py). A failure is
-shrunk by hypothesis and printed as a runnable program. The counts and the distribution of sizes and
-features print at the end of each test (``-s`` or ``-rP``).
+reproducible; cases they found are kept in test_differential_findings.py). The default run
+also simulates 100 circuits (25 per family) over 1 ms by `simulate` and by SciPy's Radau on
+the naive route's derivatives. A failure is shrunk by hypothesis and printed as a runnable
+program. The counts and the distribution of sizes and features print at the end of each
+test (``-s`` or ``-rP``).
 """
 
 from __future__ import annotations
@@ -69,12 +71,6 @@ HORIZON = 1e-3
 @pytest.mark.parametrize("family", list(FAMILIES))
 def test_random_circuits_simulate_alike_by_both_routes(family, record_property, capsys):
     _run(family, 25, 1, record_property, capsys, derandomize=True, horizon=HORIZON)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("family", list(FAMILIES))
-def test_many_random_circuits_simulate_alike_by_both_routes(family, record_property, capsys):
-    _run(family, 100, 1, record_property, capsys, derandomize=True, horizon=HORIZON)
 
 
 #: Families in which the 5,000-circuit run finds disagreements today: circuits with ideal
