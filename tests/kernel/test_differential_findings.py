@@ -12,6 +12,7 @@ Gaussian elimination with pivots chosen at several reference points
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from .circuits import CircuitSpec, Part
 from .differential import Tally, check
@@ -38,9 +39,6 @@ CIRCULATING_PUMP_BEHIND_A_SENSOR = CircuitSpec(
     inputs={"variabledisplacementpump1.swash_fraction": 1.0})
 
 
-def test_circulating_pump_behind_a_flow_sensor():
-    check(CIRCULATING_PUMP_BEHIND_A_SENSOR, np.random.default_rng(0), 2, Tally())
-
 
 # Found by the slow run (hydraulic family): two nodes joined by an ideal flow sensor, one with
 # a volume and two hoses, the other with a volume and a hose, fed by a flow source through a
@@ -59,9 +57,6 @@ TWO_NODES_JOINED_BY_A_FLOW_SENSOR = CircuitSpec(
     inputs={})
 
 
-def test_two_nodes_joined_by_a_flow_sensor():
-    check(TWO_NODES_JOINED_BY_A_FLOW_SENSOR, np.random.default_rng(0), 2, Tally())
-
 
 # Found by the slow run (rotational family): a gear of ratio 195 between inertias and a
 # constant speed source, so every torque is 0. The naive route gave 1.07e-6 N m at the
@@ -78,9 +73,6 @@ GEARED_INERTIAS_AT_A_PRESCRIBED_SPEED = CircuitSpec(
                  ["inertia3.flange_a"]],
     inputs={})
 
-
-def test_geared_inertias_at_a_prescribed_speed():
-    check(GEARED_INERTIAS_AT_A_PRESCRIBED_SPEED, np.random.default_rng(0), 2, Tally())
 
 
 # Found by the slow run (hydraulic family): a junction between two orifices fed by a flow
@@ -100,5 +92,14 @@ ORIFICE_JUNCTION_FED_BY_A_FLOW_SOURCE = CircuitSpec(
     inputs={})
 
 
-def test_orifice_junction_fed_by_a_flow_source():
-    check(ORIFICE_JUNCTION_FED_BY_A_FLOW_SOURCE, np.random.default_rng(0), 2, Tally())
+FINDINGS = {
+    "circulating pump behind a flow sensor": CIRCULATING_PUMP_BEHIND_A_SENSOR,
+    "two nodes joined by a flow sensor": TWO_NODES_JOINED_BY_A_FLOW_SENSOR,
+    "geared inertias at a prescribed speed": GEARED_INERTIAS_AT_A_PRESCRIBED_SPEED,
+    "orifice junction fed by a flow source": ORIFICE_JUNCTION_FED_BY_A_FLOW_SOURCE,
+}
+
+
+@pytest.mark.parametrize("finding", list(FINDINGS))
+def test_finding_now_agrees_with_the_naive_route(finding):
+    check(FINDINGS[finding], np.random.default_rng(0), 2, Tally())
