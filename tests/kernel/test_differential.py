@@ -73,17 +73,12 @@ def test_random_circuits_simulate_alike_by_both_routes(family, record_property, 
     _run(family, 25, 1, record_property, capsys, derandomize=True, horizon=HORIZON)
 
 
-#: Families in which the 5,000-circuit run finds disagreements today: circuits with ideal
-#: sensors (flow, torque) joining two nodes. The first cases found are kept, shrunk, in
-#: test_differential_findings.py; the marks go when the compiler is fixed.
-OPEN_FINDINGS: set[str] = set()
+#: The slow run's limit per family [s]: about 160 s each on an idle 2-core machine.
+SLOW_FAMILY_TIMEOUT = 1500
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("family", [
-    pytest.param(f, marks=pytest.mark.xfail(
-        raises=AssertionError, reason="open compiler defect at sensor-joined nodes, see "
-                                      "test_differential_findings.py"))
-    if f in OPEN_FINDINGS else f for f in FAMILIES])
+@pytest.mark.timeout(SLOW_FAMILY_TIMEOUT)
+@pytest.mark.parametrize("family", list(FAMILIES))
 def test_many_random_circuits_agree_with_the_naive_route(family, record_property, capsys):
     _run(family, 5000, 2, record_property, capsys, derandomize=True)
