@@ -160,6 +160,15 @@ def _compare(name: str, compiled: float, naive: float, nominal: float,
 #: Relative agreement of two simulated trajectories (each integrated at tolerance 1e-9).
 TRAJECTORY_TOLERANCE = 1e-5
 
+#: Right-hand sides the reference integration may take over the horizon. The circuits that
+#: integrate take at most about 1,500; past this, Radau is shrinking its step towards zero
+#: on a reference it cannot follow (seen down to t = 1e-118 s), which has no end in time.
+MAX_REFERENCE_EVALUATIONS = 3000
+
+
+class _ReferenceStalledError(Exception):
+    """The reference integration used up MAX_REFERENCE_EVALUATIONS."""
+
 
 def check_trajectory(spec: CircuitSpec, rng: np.random.Generator, horizon: float,
                      tally: Tally) -> None:
@@ -201,7 +210,12 @@ def check_trajectory(spec: CircuitSpec, rng: np.random.Generator, horizon: float
         warm[0] = sol.y
         return sol, x_named
 
+    evaluations = [0]
+
     def rhs(t: float, xv: np.ndarray) -> np.ndarray:
+        evaluations[0] += 1
+        if evaluations[0] > MAX_REFERENCE_EVALUATIONS:
+            raise _ReferenceStalledError
         sol, _ = naive_at(t, xv)
         return np.array([sol.derivatives[n] for n in naive.given_names])
 
@@ -211,10 +225,14 @@ def check_trajectory(spec: CircuitSpec, rng: np.random.Generator, horizon: float
 
     x0 = np.array([start[n] for n in naive.given_names])
     nominal = np.array([model.info(n).nominal for n in naive.given_names])
-    reference = scipy.integrate.solve_ivp(rhs, (0.0, horizon), x0, method="Radau",
-                                          jac=jacobian, t_eval=grid, rtol=1e-9,
-                                          atol=1e-9 * nominal)
-    if not reference.success:
+    try:
+        reference = scipy.integrate.solve_ivp(rhs, (0.0, horizon), x0, method="Radau",
+                                              jac=jacobian, t_eval=grid, rtol=1e-9,
+                                              atol=1e-9 * nominal)
+        integrated = reference.success
+    except _ReferenceStalledError:
+        integrated = False
+    if not integrated:
         # Radau on derivatives from a Gauss-Newton solve can stall on the stiffest
         # circuits (step below the spacing of floating-point times) where CVODES or IDAS
         # did not: no reference, so no comparison; counted, and bounded by the caller.

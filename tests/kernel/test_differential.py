@@ -15,6 +15,9 @@ test (``-s`` or ``-rP``).
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -30,6 +33,28 @@ FAMILIES = {
     "pumps and motors": dict(max_nodes=2),
     "mixed": dict(),
 }
+
+
+@contextlib.contextmanager
+def _without_local_constants() -> Iterator[None]:
+    """Hypothesis (6.131 and later) mixes constants found in the source of every local module
+    loaded so far into its draws, so a derandomized test draws other circuits when run with
+    the whole suite than alone. The circuits must not depend on what else ran: the constant
+    pool is emptied for these tests (private API, skipped where it does not exist)."""
+    try:
+        from hypothesis.internal.conjecture import providers
+        empty = providers.Constants()
+        original = providers._get_local_constants
+    except (ImportError, AttributeError):
+        yield
+        return
+    providers._get_local_constants = lambda: empty
+    providers.CONSTANTS_CACHE.cache.clear()
+    try:
+        yield
+    finally:
+        providers._get_local_constants = original
+        providers.CONSTANTS_CACHE.cache.clear()
 
 
 def _run(family: str, examples: int, points: int, record_property, capsys,
@@ -48,7 +73,7 @@ def _run(family: str, examples: int, points: int, record_property, capsys,
             check_trajectory(spec, np.random.default_rng(seed), horizon, tally)
 
     # The dense least-squares solves are small: BLAS threads only contend for the cores.
-    with threadpool_limits(1):
+    with threadpool_limits(1), _without_local_constants():
         differential()
     text = tally.summary(family if horizon is None else f"{family}, simulated {horizon} s")
     record_property("differential", text)
