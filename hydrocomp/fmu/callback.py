@@ -49,6 +49,11 @@ def _values(matrix: ca.DM) -> np.ndarray:
     return np.array(matrix.nonzeros(), dtype=float)
 
 
+def _buffer(view: Any, n: int) -> np.ndarray:
+    """A copy of one argument buffer of `eval_buffer` (None: all zeros)."""
+    return np.zeros(n) if view is None else np.frombuffer(view, dtype=float).copy()
+
+
 class FmuCallback(ca.Callback):
     """``F(t, x, u, p) -> [der(x); y]`` evaluated by a `ModelExchange` instance, with the
     dependencies of the model structure as Jacobian sparsity and forward derivatives from
@@ -62,7 +67,16 @@ class FmuCallback(ca.Callback):
         self.sizes = sizes  # nx, nu, np, ny
         self.pattern = pattern  # sparsity of d out / d x and d out / d u
         self._forward: list[Any] = []
+        self.compiled: Any = None  # compiled.CompiledForward, when the C route is available
         self.construct(name, {"enable_fd": False})
+
+    def use_compiled(self, compiled: Any) -> None:
+        """Compute forward derivatives through `compiled` (a `compiled.CompiledForward`)
+        from now on; None keeps the Python route."""
+        self.compiled = compiled
+        self.me.compiled = compiled
+        if compiled is not None:
+            compiled.bind()
 
     def get_n_in(self) -> int:
         return 4
@@ -99,11 +113,29 @@ class FmuCallback(ca.Callback):
         t, x, u, p = (_values(a) for a in arg)
         return [ca.DM(self.me.evaluate(float(t[0]), x, u, p))]
 
+    # CasADi calls eval_buffer instead of eval when has_eval_buffer: the arguments and the
+    # result as buffers, without building a DM per call (about 15 us of each evaluation).
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg: list[Any], res: list[Any]) -> int:
+        if self.compiled is not None and self.compiled.error is not None:
+            # a derivative computed by the compiled route failed since the last call
+            error, self.compiled.error = self.compiled.error, None
+            raise error
+        t, x, u, p = (_buffer(a, n) for a, n in zip(arg, (1, *self.sizes[:3]), strict=True))
+        value = self.me.evaluate(float(t[0]), x, u, p)
+        if res[0] is not None:
+            np.frombuffer(res[0], dtype=float)[:] = value
+        return 0
+
     def has_forward(self, nfwd: int) -> bool:
         return True
 
     def get_forward(self, nfwd: int, name: str, inames: list[str], onames: list[str],
                     opts: dict) -> ca.Function:
+        if self.compiled is not None:
+            return self.compiled.function(nfwd, name)
         forward = _ForwardCallback(name, self, nfwd, opts)
         self._forward.append(forward)
         _LIVE.append(forward)

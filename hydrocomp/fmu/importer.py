@@ -11,7 +11,9 @@ real parameters `Parameter`s of the component (overridable at simulation time li
 its continuous states join the circuit's DAE, ``der(x) = f(t, x, u, p)``, where ``f`` is one
 CasADi Function calling the FMU. The circuit is then integrated in one piece by the kernel's
 integrator, which differentiates ``f`` through the FMU's directional derivatives (finite
-differences where the FMU provides none).
+differences where the FMU provides none). Both the evaluation and the derivatives reach the
+FMU's C functions through a small library compiled for it (`compiled`), without FMPy in the
+loop, whenever its continuous inputs and real outputs are 64-bit floats.
 
 FMI exchanges signals, not physical connectors. To put an FMU into a hydraulic circuit,
 export the sub-circuit with a flow input and a pressure output (a `FlowSource` with
@@ -31,7 +33,8 @@ version, interface, binary for this platform), and the folder is removed when th
 is closed, at interpreter exit, or at once when the import fails.
 
 The pieces live in their own modules: `archive` (safe unzip), `description` (the unpacked
-FMU and its variables), `instance` (FMI calls through FMPy), `callback` (the CasADi Function);
+FMU and its variables), `instance` (FMI calls through FMPy), `callback` (the CasADi Function),
+`compiled` (its C route);
 this module holds the component and re-exports their public names.
 """
 
@@ -51,6 +54,7 @@ from ..events import EventSource
 from ..ports import HydraulicPort, RealOutput
 from .archive import FMUImportError, extract_fmu
 from .callback import FmuCallback, dependency_pattern, keep_alive
+from .compiled import compiled_forward
 from .description import SUPPORTED_VERSIONS as SUPPORTED_VERSIONS
 from .description import FMUSignal, UnpackedFMU
 from .instance import FMULog as FMULog
@@ -149,6 +153,7 @@ class FMUComponent(Component):
         object.__setattr__(self, "state_starts", me.start_states(p0))
         self._check_evaluation(fmu, me.evaluate, self.state_starts, p0)
         self._check_events(fmu, me)
+        function.use_compiled(compiled_forward(fmu, me, function.directional))
         keep_alive(function, fmu)
         object.__setattr__(self, "function", function)
 

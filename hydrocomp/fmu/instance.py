@@ -219,6 +219,28 @@ class ModelExchange:
         self._dx = (ctypes.c_double * max(self.nx, 1))()
         self._key: bytes | None = None
         self._value: np.ndarray | None = None
+        # the compiled forward derivative (`compiled.CompiledForward`), told of every
+        # (re-)initialization and change of discrete inputs
+        self.compiled: Any = None
+
+    @property
+    def continuous_input_indices(self) -> np.ndarray:
+        """Indices of the continuous inputs in the input vector."""
+        return self._u_continuous
+
+    @property
+    def discrete_input_indices(self) -> np.ndarray:
+        """Indices of the discrete inputs in the input vector."""
+        return self._u_discrete
+
+    @property
+    def discrete_inputs_set(self) -> np.ndarray | None:
+        """The discrete inputs the instance holds (None before they are first set)."""
+        return self._discrete_set
+
+    def _rebind(self) -> None:
+        if self.compiled is not None:
+            self.compiled.bind()
 
     def _initialize(self, p: np.ndarray, u: np.ndarray | None = None) -> None:
         try:
@@ -249,10 +271,12 @@ class ModelExchange:
             raise
         except Exception as error:
             self.instance = None
+            self._rebind()
             raise call_error(self.fmu, "initialization", error, self.log) from None
         self.p = np.array(p, dtype=float)
         self._discrete_set = None if u is None else np.array(u[self._u_discrete], dtype=float)
         self._key = None
+        self._rebind()
 
     def _prepare(self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> None:
         if self.p is None or not np.array_equal(p, self.p):
@@ -270,6 +294,7 @@ class ModelExchange:
                 event_iteration(self.instance, self.fmi3)
                 self.instance.enterContinuousTimeMode()
                 self._discrete_set = discrete.copy()
+                self._rebind()
         if len(self._u_continuous):
             self._continuous_inputs.set(u[self._u_continuous])
 
@@ -298,6 +323,11 @@ class ModelExchange:
         key = np.concatenate([[t], x, u, p]).tobytes()
         if key == self._key and self._value is not None:
             return self._value
+        if self.compiled is not None:
+            value = self.compiled.evaluate(t, x, u, p)
+            if value is not None:
+                self._key, self._value = key, value
+                return value
         try:
             self._prepare(t, x, u, p)
             value = self._read()
@@ -331,3 +361,4 @@ class ModelExchange:
     def free(self) -> None:
         free_instance(self.instance)
         self.instance = None
+        self._rebind()
