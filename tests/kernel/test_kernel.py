@@ -446,5 +446,25 @@ class HiddenCycle(Component):
 def test_cycle_through_a_function_call_raises_instead_of_hanging():
     s = System("hidden")
     s.add(HiddenCycle("part"))
-    with pytest.raises(StructuralError, match="cycle through a function call"):
+    with pytest.raises(StructuralError, match="cycle through a function call") as caught:
+        s.compile()
+    # the variables named in full: one of them, so no ellipsis
+    message = str(caught.value)
+    involved = message.split("variables involved: ")[1].split(". Call")[0]
+    assert "..." not in involved and 1 <= len(involved.split(", ")) <= 10, involved
+
+
+def test_index_reduction_through_an_input_is_refused_with_the_equation():
+    """A speed input prescribed through a gear to an inertia: the inertia's speed is a
+    state, so index reduction must differentiate the gear's w_a = ratio w_b with w_a = u, and
+    du/dt of an input is unknown. (Without the gear, an earlier check names the alias.)"""
+    from hydrocomp.components import IdealGear, Inertia, SpeedSource
+
+    s = System("driven")
+    s.add(SpeedSource("drive", use_input=True), IdealGear("gear", ratio=3.0),
+          Inertia("inertia", J=2.0))
+    s.connect(s.drive.flange, s.gear.flange_a)
+    s.connect(s.gear.flange_b, s.inertia.flange_a)
+    with pytest.raises(StructuralError, match=r"index reduction needs the time derivative of "
+                                              r"'gear: .*', which contains an input"):
         s.compile()
