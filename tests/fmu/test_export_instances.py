@@ -334,6 +334,9 @@ def test_a_step_of_exactly_the_internal_step_limit_is_taken(oscillator, export_c
 # ------------------------------------------------------------------------------------------
 # FMU state, directional derivatives, tunable parameters
 
+#: The wrapper's modes (hydrocomp/fmu/templates/hc_instance.h, enum Mode).
+MODE_STEP, MODE_ERROR = 4, 6
+
 @pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
 def test_fmu_state_is_saved_restored_and_serialized(oscillator, export_cache, fmi_version):
     inst = Instance(export_cache(oscillator, "osc", fmi_version, "cs"), "cs")
@@ -373,6 +376,19 @@ def test_fmu_state_is_saved_restored_and_serialized(oscillator, export_cache, fm
     for forged in (b"\0" * len(data), (1).to_bytes(4, "little") + b"\0" * (len(data) - 4)):
         with pytest.raises(FMICallException):
             deserialize(forged)
+    # The mode follows the tag (hc_instance.h: Values, Mode): Step Mode when saved. The last
+    # mode, Error, is a mode a state can hold; one past it is not.
+    data = bytes(data)
+    assert int.from_bytes(data[4:8], "little") == MODE_STEP
+    for mode, accepted in ((MODE_ERROR, True), (MODE_ERROR + 1, False)):
+        forged = data[:4] + mode.to_bytes(4, "little") + data[8:]
+        if accepted:
+            set_state(deserialize(forged))
+            with pytest.raises(FMICallException):  # the instance is in Error now
+                fmu.doStep(1.0, 0.1)
+        else:
+            with pytest.raises(FMICallException):
+                deserialize(forged)
     inst.free()
 
 
