@@ -392,6 +392,41 @@ def test_fmu_state_is_saved_restored_and_serialized(oscillator, export_cache, fm
     inst.free()
 
 
+def test_a_zeroed_buffer_is_no_state_even_for_a_token_hashing_to_zero(oscillator, tmp_path,
+                                                                     monkeypatch):
+    """The state tag is a hash of the model's token, forced odd: a token whose hash begins
+    with 28 zero bits (about one model in 2^28) would otherwise get the tag 0, which a
+    zeroed buffer, or a freed state whose tag is reset, carries."""
+    import hashlib
+
+    from hydrocomp.fmu import export
+
+    class ZeroHash:
+        """sha256 whose hex digest is all zeros (the export's other hashes too)."""
+
+        def __init__(self, data: bytes = b"") -> None:
+            self.real = hashlib.sha256(data)
+
+        def update(self, data: bytes) -> None:
+            self.real.update(data)
+
+        def hexdigest(self) -> str:
+            return "0" * 64
+
+        def digest(self) -> bytes:
+            return self.real.digest()
+
+    monkeypatch.setattr(export, "hashlib", type("H", (), {"sha256": ZeroHash}))
+    path = export.export_fmu(oscillator, tmp_path / "zero.fmu", "2.0", "cs")
+    inst = Instance(path, "cs")
+    inst.initialize()
+    data = inst.fmu.serializeFMUstate(inst.fmu.getFMUstate())
+    assert int.from_bytes(bytes(data)[:4], "little") == 1  # the tag: 0 | 1
+    with pytest.raises(FMICallException):
+        inst.fmu.deSerializeFMUstate(b"\0" * len(data))
+    inst.free()
+
+
 @pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
 def test_freeing_an_fmu_state_returns_a_null_pointer(oscillator, export_cache, fmi_version):
     # FMI 2.0 section 2.1.8, fmi2FreeFMUstate: "If a null pointer is provided, the call is
