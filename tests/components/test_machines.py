@@ -32,6 +32,7 @@ from hydrocomp.components import (
     VariableDisplacementMotor,
     VariableDisplacementPump,
 )
+from hydrocomp.monitors import PhysicalRangeWarning
 
 D = THESIS_DISPLACEMENT
 MU = 0.018
@@ -221,7 +222,11 @@ def test_steady_pressure_from_flow_balance_with_constant_efficiencies():
 
 def test_steady_speed_from_torque_balance_with_ideal_machines():
     s = transmission(IdealEfficiency(), IdealEfficiency(), motor_drive="inertia")
-    res = simulate(s, 30.0, rtol=1e-9, atol=1e-9, initial={"hose.p": 10e6})
+    # Lossless machines and no relief or make-up valve: the inertia overshoots on the way
+    # up and the line swings below vacuum once before it settles. The equations stay linear;
+    # the monitor says the oil would cavitate there.
+    with pytest.warns(PhysicalRangeWarning, match="hose.p reaches -"):
+        res = simulate(s, 30.0, rtol=1e-9, atol=1e-9, initial={"hose.p": 10e6})
     P = 150.0 / D                                      # x_m D P = T_load
     w = (0.7 * D * 2000 * RPM - K_LEAK * P) / D        # flow balance
     assert res.final("hose.p") == pytest.approx(P, rel=1e-5)
