@@ -98,7 +98,7 @@ def test_random_circuits_simulate_alike_by_both_routes(family, record_property, 
     _run(family, 25, 1, record_property, capsys, derandomize=True, horizon=HORIZON)
 
 
-#: The slow run's limit per family [s]: about 160 s each on an idle 2-core machine.
+#: The slow run's limit per family [s]: they take 80-310 s each on an idle 2-core machine.
 SLOW_FAMILY_TIMEOUT = 1500
 
 
