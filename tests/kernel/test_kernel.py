@@ -362,6 +362,57 @@ def test_failed_initialization_names_the_algebraic_variable():
         simulate(s, 1.0)
 
 
+class _SquareInRange(ca.Callback):
+    """z^2 for |z - 0.5| <= 0.1, refused elsewhere (a table evaluated past its range)."""
+
+    def __init__(self) -> None:
+        ca.Callback.__init__(self)
+        self.construct("square_in_range", {})
+
+    def get_n_in(self) -> int:
+        return 1
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def eval(self, arg):
+        z = float(arg[0])
+        if abs(z - 0.5) > 0.1:
+            raise ValueError(f"the table refuses z = {z:g}")
+        return [z * z]
+
+    def has_forward(self, nfwd: int) -> bool:
+        return nfwd == 1
+
+    def get_forward(self, nfwd, name, inames, onames, opts):
+        z, out, dz = ca.SX.sym("z"), ca.SX.sym("out"), ca.SX.sym("dz")
+        self._forward = ca.Function(name, [z, out, dz], [2 * z * dz])
+        return self._forward
+
+
+_SQUARE_IN_RANGE = _SquareInRange()
+
+
+class RefusedAway(Component):
+    """z^2 + z = 1 through a function that refuses z outside [0.4, 0.6]: Newton's first
+    step from z = 0.5 (residual -0.25, slope 2) lands at 0.625."""
+
+    def build(self) -> None:
+        x = self.variable("x", start=1.0)
+        z = self.variable("z", start=0.5)
+        self.equations(der(x) == -x * z, _SQUARE_IN_RANGE(z) + z == 1.0)
+
+
+def test_failed_initialization_relays_the_reason_of_the_failure():
+    from hydrocomp import InitializationError
+
+    s = System("refused")
+    s.add(RefusedAway("part"))
+    with pytest.raises(InitializationError, match=r"part\.z \(residual -0\.25\).*"
+                                                  r"the table refuses z = 0\.625\)$"):
+        simulate(s, 1.0)
+
+
 class OrificeJunction(Component):
     """A pressure state x [Pa] and a junction pressure z between two equal orifices, one
     from x, one to zero: dp = x - z and r(dp) = r(z) with the regularized root
