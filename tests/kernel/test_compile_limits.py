@@ -77,3 +77,32 @@ def test_a_long_chain_behind_a_function_call_resolves():
     res = simulate(model, 1.0, dt=0.25, rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(res["part.x"], np.exp(-2.0 * res.t), rtol=1e-8)
     np.testing.assert_allclose(res["part.y99"], 2.0 * np.exp(-2.0 * res.t), rtol=1e-8)
+
+
+@pytest.mark.parametrize("size", [3, 6])
+def test_a_symbolic_solution_that_disagrees_with_the_numeric_solve_is_not_used(size,
+                                                                              monkeypatch):
+    """Each symbolic solution of a linear loop is checked against a numeric solve at the
+    reference points; one that differs by more than 1e-8 (here, a numeric solve made to
+    disagree by 1e-6) leaves the loop to the integrator as algebraic equations."""
+    import hydrocomp.model as compiler
+
+    assert System("ring").add(Ring("ring", size)).compile().nz == 0  # solved symbolically
+    expected = ring_solution(size)  # the loop's solution, constant in time
+    real_solve = np.linalg.solve
+
+    class Disagreeing:
+        @staticmethod
+        def solve(a, b):
+            return real_solve(a, b) * (1.0 + 1e-6)
+
+    # (numpy's own module attribute: undone right after the compile)
+    monkeypatch.setattr(compiler.np, "linalg", Disagreeing)
+    s = System("ring")
+    s.add(Ring("ring", size))
+    model = s.compile()
+    monkeypatch.undo()
+    assert sorted(model.algebraic_names) == sorted(f"ring.x{i}" for i in range(size))
+    res = simulate(model, 1.0)
+    np.testing.assert_allclose([res[f"ring.x{i}"][-1] for i in range(size)], expected,
+                               rtol=1e-9)
