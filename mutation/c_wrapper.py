@@ -35,7 +35,8 @@ from run import copy_repository, load_config  # noqa: E402
 
 TEMPLATES = "hydrocomp/fmu/templates"
 TESTS = ["tests/fmu/test_solver.py", "tests/fmu/test_state_machine.py",
-         "tests/fmu/test_cosim_breakpoints.py", "tests/fmu/test_export_instances.py"]
+         "tests/fmu/test_cosim_breakpoints.py", "tests/fmu/test_export_instances.py",
+         "tests/fmu/test_import_compiled.py"]  # the last for hc_import.c, the import's C route
 
 _MODE = re.compile(r"\bM_(?:INST|INIT|EVENT|CONT|STEP|TERM|ERR)\b")
 _COMPARISON = re.compile(r"(?<![<>=!-])(<=|>=|==|!=|<|>)(?![<>=])")

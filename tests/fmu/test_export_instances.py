@@ -463,6 +463,22 @@ def test_directional_derivatives_are_the_jacobian(oscillator, export_cache, fmi_
     inst.free()
 
 
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_derivatives_of_another_size_than_the_states_are_refused(oscillator, export_cache,
+                                                                 fmi_version):
+    """The oscillator has 2 states: asking for 1 or 3 derivatives, into a buffer large
+    enough, is an error (FMI 2.0 fmi2GetDerivatives: nx must be the number of states)."""
+    inst = Instance(export_cache(oscillator, "osc", fmi_version, "me"), "me")
+    inst.initialize()
+    get = inst.fmu.getContinuousStateDerivatives if inst.fmi3 else inst.fmu.getDerivatives
+    buffer = (ctypes.c_double * 3)()
+    get(buffer, 2)  # the right size
+    for n in (1, 3):
+        with pytest.raises(FMICallException):
+            get(buffer, n)
+    inst.free()
+
+
 def test_tunable_parameter_changed_between_steps(oscillator, export_cache):
     inst = Instance(export_cache(oscillator, "osc", "2.0", "cs"), "cs")
     inst.initialize()
