@@ -195,6 +195,12 @@ def test_co_simulated_variable_types(test_fmu, fmi_version):
     assert res["f.x"][-1] == pytest.approx(1.5, abs=1e-12)  # der(x) = 0.5 + 1.0
 
 
+def test_a_co_simulated_fmi3_array_is_refused_naming_the_variable(test_fmu):
+    with pytest.raises(FMUImportError, match=r"FMU 'array_fmi3.fmu': the output Float64 "
+                                             r"variable 'x' is an array \(3\)"):
+        cosimulate(None, {"f": test_fmu("array", "3.0")}, [], t_end=1.0, step=0.1)
+
+
 def test_an_fmu_error_inside_cosimulate_is_a_hydrocomp_error(test_fmu):
     """Setting an integer input to a fraction is refused with the FMU's name."""
     with pytest.raises(HydrocompError, match=r"FMU 'feedthrough_fmi2.fmu': setting u_int"):
