@@ -109,12 +109,8 @@ class FmuCallback(ca.Callback):
             return self.pattern[1]
         return _dense(nx + ny, (1, nx, nu, n_p)[iind])
 
-    def eval(self, arg: list[ca.DM]) -> list[ca.DM]:
-        t, x, u, p = (_values(a) for a in arg)
-        return [ca.DM(self.me.evaluate(float(t[0]), x, u, p))]
-
-    # CasADi calls eval_buffer instead of eval when has_eval_buffer: the arguments and the
-    # result as buffers, without building a DM per call (about 15 us of each evaluation).
+    # With has_eval_buffer CasADi passes the arguments and the result as buffers, for
+    # numeric calls too, so no DM is built per call (about 15 us of each evaluation).
     def has_eval_buffer(self) -> bool:
         return True
 

@@ -1,19 +1,21 @@
-"""The forward derivatives of an imported model-exchange FMU compiled to C, so that the
-integrator's Jacobians call the FMU without a round trip through Python per direction.
+"""An imported model-exchange FMU's evaluation and forward derivatives compiled to C, so
+that the integrator reaches the FMU without a round trip through Python per call.
 
 The kernel's models are SX expressions, and CasADi differentiates a function call inside an
 SX expression one direction at a time: every column of every Jacobian is a call of the
 call's forward derivative. Through Python (`callback._ForwardCallback`) each such call costs
 tens of microseconds before the FMU is even reached, thousands of times per simulated
 second. `templates/hc_import.c`, compiled for each imported FMU with its sizes and value
-references, is a CasADi external function that sets the FMU's time, states and inputs and
-calls its directional derivatives (or central differences) itself.
+references, is a CasADi external function (``hc_fwd``) that sets the FMU's time, states and
+inputs and calls its directional derivatives (or central differences) itself; its
+``hc_evaluate`` serves `ModelExchange.evaluate` the same way.
 
 It handles the continuous-time evaluation only; everything else (another parameter vector,
 whose change re-initializes the FMU; discrete inputs other than the ones set; parameter
-seeds; an FMI call that fails) goes back to the Python route through a ctypes callback, with
-the same numbers. FMUs whose continuous inputs or real outputs are not 64-bit floats, and
-machines without a C compiler, keep the Python route (`compiled_forward` returns None).
+seeds; an FMU with events; an FMI call that fails) goes back to the Python route, with the
+same numbers. FMUs whose continuous inputs or real outputs are not 64-bit floats, and
+machines without a C compiler, keep the Python route (`compiled_forward` returns None); the
+evaluation in C also needs every output (discrete ones too) to be a 64-bit float.
 """
 
 from __future__ import annotations
@@ -89,9 +91,14 @@ class CompiledForward:
     change of discrete inputs); `calls()` counts the directions computed in C and those
     handed to the Python route."""
 
-    def __init__(self, library: Path, me: ModelExchange, python_route: Any) -> None:
+    def __init__(self, library: Path, me: ModelExchange, python_route: Any,
+                 evaluates: bool) -> None:
         self.library = library
         self.me = me
+        # whether hc_evaluate can serve evaluations (every output a 64-bit float), and
+        # whether an instance is bound: otherwise `evaluate` does not reach the C code
+        self._evaluates = evaluates
+        self._bound = False
         self._dll = ctypes.CDLL(str(library))
         self._dll.hc_bind.argtypes = [ctypes.c_void_p] * 8
         self._dll.hc_bind_values.argtypes = [ctypes.POINTER(ctypes.c_double)] * 2
@@ -129,26 +136,30 @@ class CompiledForward:
                 return
             use = function is not None and (k < 5 or me.directional)
             pointers.append(ctypes.cast(function, ctypes.c_void_p) if use else None)
-        p = np.ascontiguousarray(me.p, dtype=float)
         discrete = me.discrete_inputs_set
-        ud = np.ascontiguousarray(np.zeros(0) if discrete is None else discrete, dtype=float)
         if discrete is None and len(me.discrete_input_indices):
             self.unbind()  # discrete inputs not set yet: the Python route sets them first
             return
+        p = np.ascontiguousarray(me.p, dtype=float)
+        ud = np.ascontiguousarray(np.zeros(0) if discrete is None else discrete, dtype=float)
         self._dll.hc_bind_values(_pointer(p), _pointer(ud))
         self._dll.hc_bind(ctypes.c_void_p(instance.component), *pointers,
                           ctypes.cast(self._fallback, ctypes.c_void_p))
+        self._bound = True
 
     def unbind(self) -> None:
-        """Every direction goes to the Python route until the next `bind`."""
+        """Every direction and evaluation goes to the Python route until the next `bind`."""
         self._dll.hc_bind(None, None, None, None, None, None, None,
                           ctypes.cast(self._fallback, ctypes.c_void_p))
+        self._bound = False
 
     def evaluate(self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray
                  ) -> np.ndarray | None:
         """``[der(x); y]`` through the C code, or None when the Python route must evaluate
         (not bound, other parameters or discrete inputs, an output that is not a 64-bit
         float, a failed FMI call or a non-finite value)."""
+        if not (self._bound and self._evaluates):
+            return None
         x, u, p = (np.ascontiguousarray(a, dtype=float) for a in (x, u, p))
         status = self._dll.hc_evaluate(t, x.ctypes.data, u.ctypes.data, p.ctypes.data,
                                        self._out.ctypes.data)
@@ -204,8 +215,8 @@ def compiled_forward(fmu: UnpackedFMU, me: ModelExchange, python_route: Any
     folder.mkdir(exist_ok=True)
     template = resources.files("hydrocomp.fmu.templates").joinpath("hc_import.c").read_text()
     source = folder / "hc_import.c"
-    float64_outputs = all(y.type in _FLOAT64 for y in fmu.outputs)
-    source.write_text(_header(me, float64_outputs) + template)
+    evaluates = all(y.type in _FLOAT64 for y in fmu.outputs)
+    source.write_text(_header(me, evaluates) + template)
     library = folder / "hc_import.so"
     command = [*compiler, "-O2", "-fPIC", "-shared", "-std=c99", "-fvisibility=hidden",
                str(source), "-o", str(library), "-lm"]
@@ -216,4 +227,4 @@ def compiled_forward(fmu: UnpackedFMU, me: ModelExchange, python_route: Any
     if done.returncode != 0:
         raise fmu.error(f"the compiled derivative route failed to compile:\n{done.stdout}"
                         f"{done.stderr}")
-    return CompiledForward(library, me, python_route)
+    return CompiledForward(library, me, python_route, evaluates)
