@@ -499,10 +499,10 @@ def test_cycle_through_a_function_call_raises_instead_of_hanging():
     s.add(HiddenCycle("part"))
     with pytest.raises(StructuralError, match="cycle through a function call") as caught:
         s.compile()
-    # the variables named in full: one of them, so no ellipsis
+    # y = F(x, v) and v = 3 y: the two variables of the cycle, in full (no ellipsis)
     message = str(caught.value)
     involved = message.split("variables involved: ")[1].split(". Call")[0]
-    assert "..." not in involved and 1 <= len(involved.split(", ")) <= 10, involved
+    assert sorted(involved.split(", ")) == ["v", "y"], involved
 
 
 def test_index_reduction_through_an_input_is_refused_with_the_equation():
