@@ -334,8 +334,21 @@ def test_a_step_of_exactly_the_internal_step_limit_is_taken(oscillator, export_c
 # ------------------------------------------------------------------------------------------
 # FMU state, directional derivatives, tunable parameters
 
-#: The wrapper's modes (hydrocomp/fmu/templates/hc_instance.h, enum Mode).
-MODE_STEP, MODE_ERROR = 4, 6
+def _wrapper_modes() -> dict[str, int]:
+    """The wrapper's modes by name and number, read from enum Mode of hc_instance.h."""
+    import re
+
+    from hydrocomp.fmu import templates
+
+    header = (Path(templates.__file__).parent / "hc_instance.h").read_text()
+    body = re.search(r"typedef enum \{(.*?)\} Mode;", header, re.S).group(1)
+    names = [re.sub(r"\s*=.*", "", n.strip()) for n in body.split(",") if n.strip()]
+    assert names[0] == "MODE_INSTANTIATED" and "= 0" in body  # numbered from 0 in order
+    return {name: number for number, name in enumerate(names)}
+
+
+_MODES = _wrapper_modes()
+MODE_STEP, MODE_ERROR = _MODES["MODE_STEP"], _MODES["MODE_ERROR"]
 
 @pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
 def test_fmu_state_is_saved_restored_and_serialized(oscillator, export_cache, fmi_version):
