@@ -122,9 +122,7 @@ class CompiledForward:
         """Point the C code at the instance of `me`, its parameters and discrete inputs."""
         me = self.me
         instance = me.instance
-        # an FMU with events is evaluated only under the kernel's event loop, which the
-        # Python route checks on every call
-        if instance is None or me.p is None or me.events is not None:
+        if instance is None or me.p is None:
             self.unbind()
             return
         names = _FMI_NAMES["3.0" if me.fmi3 else "2.0"]
@@ -202,10 +200,12 @@ def _pointer(array: np.ndarray) -> Any:
 def compiled_forward(fmu: UnpackedFMU, me: ModelExchange, python_route: Any
                      ) -> CompiledForward | None:
     """Compile `templates/hc_import.c` for `me` into the FMU's private folder; None when the
-    FMU is not eligible (`eligible`) or no C compiler is available."""
+    FMU has events or is not eligible (`eligible`), or no C compiler is available."""
     from .export import FmuExportError, _find_compiler
 
-    if not eligible(fmu, me):
+    # An FMU with events is evaluated only under the kernel's event loop, which the Python
+    # route checks on every call.
+    if me.events is not None or not eligible(fmu, me):
         return None
     try:
         compiler = _find_compiler(None)

@@ -177,3 +177,13 @@ def test_a_failure_on_the_python_route_is_raised_by_the_next_evaluation(motor_si
     with pytest.raises(RuntimeError, match="the FMU refused the point"):
         function(t, x, u, p)
     np.testing.assert_array_equal(np.array(function(t, x, u, p)).ravel(), np.array(out).ravel())
+
+
+@pytest.mark.parametrize("fmi_version", VERSIONS)
+def test_an_fmu_with_events_keeps_the_python_route(test_fmu, fmi_version):  # noqa: F811
+    """The event loop drives such an FMU through the Python route, which checks on every
+    call that it is driven (the bouncing ball: a state event; the staircase: time events)."""
+    for name in ("ball", "staircase"):
+        component = _component(test_fmu(name, fmi_version))
+        assert component.function.me.events is not None
+        assert component.function.compiled is None
