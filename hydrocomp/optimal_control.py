@@ -176,6 +176,10 @@ class OptimalControlResult:
     violations: list[Violation] = field(default_factory=list)
     active: dict[str, list[float]] = field(default_factory=dict)
     _values: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    #: The NLP's primal and dual solution, for a warm start (`OptimalControlProblem.solve`).
+    _w: np.ndarray | None = field(default=None, repr=False)
+    _lam_x: np.ndarray | None = field(default=None, repr=False)
+    _lam_g: np.ndarray | None = field(default=None, repr=False)
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "time":
@@ -213,6 +217,48 @@ def _segments(spec: Signal, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if not np.isfinite(value):
         raise ValueError(f"signal value {spec!r} is not finite")
     return np.full(starts.size, value), np.zeros(starts.size)
+
+
+def control_nodes(source: SimulationResult | OptimalControlResult, names: Sequence[str],
+                  t_grid: Sequence[float], interpolation: str = "constant"
+                  ) -> dict[str, np.ndarray]:
+    """Control values on a grid taken from a trajectory: at the interval midpoints for
+    held controls (N values), at the grid points for linear ones (N + 1 values)."""
+    grid = np.asarray(t_grid, dtype=float).ravel()
+    times = grid if interpolation == "linear" else 0.5 * (grid[:-1] + grid[1:])
+    return {n: np.interp(times, source["time"], source[n]) for n in names}
+
+
+def replay(model: Model, t_grid: Sequence[float], controls: Mapping[str, np.ndarray], *,
+           interpolation: str = "constant", inputs: Mapping[str, Signal] | None = None,
+           initial: Mapping[str, float] | None = None,
+           parameters: Mapping[str, float] | None = None, rtol: float = 1e-8,
+           atol: float = 1e-8) -> SimulationResult:
+    """The model simulated by SUNDIALS (not by the transcription) with control values on
+    the grid: held over each interval (N values per control) or linear between the grid
+    points (N + 1 values). Output at the grid points. A trajectory that a transcribed
+    problem can represent exactly, up to its discretization error: the feasible point a
+    bound is compared with.
+
+    Raises:
+        ValueError: a control's value count does not fit the grid and interpolation.
+        SimulationError: the integration failed (it carries the partial result).
+    """
+    grid = np.asarray(t_grid, dtype=float).ravel()
+    if interpolation not in ("constant", "linear"):
+        raise ValueError(f"replay: interpolation must be 'constant' or 'linear', got "
+                         f"{interpolation!r}")
+    n = grid.size if interpolation == "linear" else grid.size - 1
+    tables: dict[str, Signal] = dict(inputs or {})
+    for name, values in controls.items():
+        values = np.asarray(values, dtype=float).ravel()
+        if values.size != n:
+            raise ValueError(f"replay: control {name!r} needs {n} values on a grid of "
+                             f"{grid.size} points ({interpolation}), got {values.size}")
+        tables[name] = TimeTable(grid, values, "linear") if interpolation == "linear" \
+            else TimeTable(grid[:-1], values, "hold")
+    return simulate(model, t=grid, inputs=tables, initial=initial, parameters=parameters,
+                    rtol=rtol, atol=atol)
 
 
 def _bound_on_grid(bound: Bound, grid: np.ndarray, what: str) -> np.ndarray:
@@ -330,8 +376,9 @@ class OptimalControlProblem:
         self.objective_scale = objective_scale
         self.solver_options = dict(solver_options or {})
 
+        self.inputs = dict(inputs or {})
         self._setup_controls(controls)
-        self._setup_signals(dict(inputs or {}))
+        self._setup_signals(self.inputs)
         self._setup_states()
         self.objective_terms = list(objective) if isinstance(objective, (list, tuple)) \
             else [objective]
@@ -339,6 +386,12 @@ class OptimalControlProblem:
             raise ValueError("optimal_control: the objective has no terms")
         self.constraints = list(constraints)
         self._setup_expressions()
+        # Parameters are NLP parameters: a re-solve with other values (a continuation in a
+        # smoothing width, a sweep) reuses the transcription and the solver.
+        self.P = ca.MX.sym("p", model.n_parameters)
+        self._grid_base = self.grid.copy()
+        self._data_symbols()
+        self._solvers: dict[Any, tuple[ca.Function, _Tracker]] = {}
         wall = _time.perf_counter()
         if method == "collocation":
             self._transcribe_collocation()
@@ -411,12 +464,11 @@ class OptimalControlProblem:
         self.other_specs: list[Signal] = [inputs.get(model.input_names[k], float(model.u0[k]))
                                           for k in self.other_index]
         signals = self.other_specs + list(model.tables)
+        self._signals = signals
         self.n_sig = len(signals)
-        c0 = np.zeros((self.n_sig, self.N))
-        c1 = np.zeros((self.n_sig, self.N))
+        self.sig_c0, self.sig_c1 = self._signal_segments()
         inner = self.grid[1:-1]
-        for s, spec in enumerate(signals):
-            c0[s], c1[s] = _segments(spec, self.grid)
+        for spec in signals:
             if isinstance(spec, TimeTable):
                 bps = spec.breakpoints
                 bps = bps[(bps > self.grid[0]) & (bps < self.grid[-1])]
@@ -427,7 +479,13 @@ class OptimalControlProblem:
                     warnings.warn(f"optimal_control: time-table breakpoints {off[:5]} are not "
                                   f"on the grid; the table is linearized over those intervals",
                                   stacklevel=3)
-        self.sig_c0, self.sig_c1 = c0, c1
+
+    def _signal_segments(self) -> tuple[np.ndarray, np.ndarray]:
+        c0 = np.zeros((self.n_sig, self.N))
+        c1 = np.zeros((self.n_sig, self.N))
+        for k, spec in enumerate(self._signals):
+            c0[k], c1[k] = _segments(spec, self.grid)
+        return c0, c1
 
     def _setup_states(self) -> None:
         model = self.model
@@ -489,8 +547,6 @@ class OptimalControlProblem:
         # Integral objective terms: integrands of the point, with the reference as a signal.
         self.s_ref = ca.SX.sym("ref", len(self.objective_terms))
         integrands, finals = [], []
-        self.ref_c0 = np.zeros((len(self.objective_terms), self.N))
-        self.ref_c1 = np.zeros_like(self.ref_c0)
         for i, term in enumerate(self.objective_terms):
             if not isinstance(term, (Integral, Final)):
                 raise TypeError(f"optimal_control: objective terms are Integral or Final, got "
@@ -503,47 +559,29 @@ class OptimalControlProblem:
                 if self.nq and ca.depends_on(v, self.s_xq):
                     raise ValueError(f"objective: Integral({term.name!r}) depends on a "
                                      f"quadrature state; integrate its derivative instead")
-                self.ref_c0[i], self.ref_c1[i] = _segments(term.reference, self.grid)
                 integrands.append(term.weight * (v - self.s_ref[i]) ** term.power)
             else:
                 finals.append(term.weight * (v - term.reference) ** term.power)
+        self.ref_c0, self.ref_c1 = self._reference_segments()
         self.e_integrand = ca.sum1(ca.vertcat(*integrands)) if integrands else ca.SX(0)
         self.e_final = ca.sum1(ca.vertcat(*finals)) if finals else ca.SX(0)
         # Path constraints: values at the grid points, scaled by the variable's nominal.
-        rows, lower, upper, labels = [], [], [], []
+        rows, labels = [], []
         for c in self.constraints:
-            if isinstance(c, PointConstraint):
-                k = int(np.argmin(np.abs(self.grid - c.time)))
-                if abs(self.grid[k] - c.time) > 1e-9 * max(1.0, abs(self.grid[-1])) or k == 0:
-                    raise ValueError(f"constraint on {c.name!r} at t = {c.time:g} s: the time "
-                                     f"must be a grid point after the first")
-                lo = np.full(self.N + 1, -np.inf)
-                hi = np.full(self.N + 1, np.inf)
-                lo[k], hi[k] = c.lower, c.upper
-            elif isinstance(c, Path):
-                lo = _bound_on_grid(c.lower, self.grid, f"constraint on {c.name!r}")
-                hi = _bound_on_grid(c.upper, self.grid, f"constraint on {c.name!r}")
-            else:
+            if not isinstance(c, (Path, PointConstraint)):
                 raise TypeError(f"optimal_control: constraints are Path or PointConstraint, "
                                 f"got {c!r}")
-            if np.any(lo[1:] > hi[1:]):
-                k = int(np.argmax(lo[1:] > hi[1:])) + 1
-                raise ValueError(f"constraint on {c.name!r}: lower bound {lo[k]} above upper "
-                                 f"{hi[k]} at t = {self.grid[k]:g} s")
             try:
                 scale = self.model.info(c.name).nominal or 1.0
             except KeyError:
                 scale = 1.0
             rows.append(self._named(c.name) / scale)
-            lower.append(lo[1:] / scale)
-            upper.append(hi[1:] / scale)
             labels.append(c.name)
         self.path_labels = labels
         self.path_scale = np.array([self.model.info(n).nominal or 1.0 if n in
                                     self.model.observable_names else 1.0 for n in labels])
         self.e_path = ca.vertcat(*rows) if rows else ca.SX(0, 1)
-        self.path_lower = np.array(lower).reshape(len(rows), self.N)
-        self.path_upper = np.array(upper).reshape(len(rows), self.N)
+        self.path_lower, self.path_upper = self._path_bounds()
         # Everything observable, for the result.
         self.e_observe = self._at_point(ca.vertcat(*[model.expression(n)
                                                      for n in model.observable_names]))
@@ -552,6 +590,63 @@ class OptimalControlProblem:
         self.f_end = ca.Function("end_point", point, [self.e_path, self.e_final], names,
                                  ["path", "final"])
         self.f_observe = ca.Function("observe", point, [self.e_observe], names, ["v"])
+
+    def _reference_segments(self) -> tuple[np.ndarray, np.ndarray]:
+        c0 = np.zeros((len(self.objective_terms), self.N))
+        c1 = np.zeros_like(c0)
+        for i, term in enumerate(self.objective_terms):
+            if isinstance(term, Integral):
+                c0[i], c1[i] = _segments(term.reference, self.grid)
+        return c0, c1
+
+    def _path_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of the path rows at the grid points after the first,
+        scaled by the variables' nominal values (rows x N)."""
+        lower, upper = [], []
+        for c, scale in zip(self.constraints, self.path_scale):
+            if isinstance(c, PointConstraint):
+                k = int(np.argmin(np.abs(self.grid - c.time)))
+                if abs(self.grid[k] - c.time) > 1e-9 * max(1.0, abs(self.grid[-1])) or k == 0:
+                    raise ValueError(f"constraint on {c.name!r} at t = {c.time:g} s: the time "
+                                     f"must be a grid point after the first")
+                lo = np.full(self.N + 1, -np.inf)
+                hi = np.full(self.N + 1, np.inf)
+                lo[k], hi[k] = c.lower, c.upper
+            else:
+                lo = _bound_on_grid(c.lower, self.grid, f"constraint on {c.name!r}")
+                hi = _bound_on_grid(c.upper, self.grid, f"constraint on {c.name!r}")
+            if np.any(lo[1:] > hi[1:]):
+                k = int(np.argmax(lo[1:] > hi[1:])) + 1
+                raise ValueError(f"constraint on {c.name!r}: lower bound {lo[k]} above upper "
+                                 f"{hi[k]} at t = {self.grid[k]:g} s")
+            lower.append(lo[1:] / scale)
+            upper.append(hi[1:] / scale)
+        n = len(self.constraints)
+        return np.array(lower).reshape(n, self.N), np.array(upper).reshape(n, self.N)
+
+    def _data_symbols(self) -> None:
+        """NLP parameters besides the model's: initial states, the other inputs' and the
+        references' segments, and the time offset of the grid, so that the same solver
+        serves a shifted horizon (`shift`, model-predictive control)."""
+        N = self.N
+        self.X0 = ca.MX.sym("x0", self.nd)
+        self.Q0 = ca.MX.sym("q0", self.nq)
+        self.S0 = ca.MX.sym("sig0", self.n_sig, N)
+        self.S1 = ca.MX.sym("sig1", self.n_sig, N)
+        self.R0 = ca.MX.sym("ref0", self.s_ref.numel(), N)
+        self.R1 = ca.MX.sym("ref1", self.s_ref.numel(), N)
+        self.T_offset = ca.MX.sym("t_offset")
+        self.P_all = ca.vertcat(self.P, self.X0, self.Q0, ca.vec(self.S0), ca.vec(self.S1),
+                                ca.vec(self.R0), ca.vec(self.R1), self.T_offset)
+
+    def _data(self, p_values: np.ndarray) -> np.ndarray:
+        """The numeric value of `P_all` for the problem's current data."""
+        return np.concatenate([
+            p_values, self.x_start[self.dyn] / self.x_nominal[self.dyn],
+            self.x_start[self.quad] / self.x_nominal[self.quad],
+            self.sig_c0.ravel(order="F"), self.sig_c1.ravel(order="F"),
+            self.ref_c0.ravel(order="F"), self.ref_c1.ravel(order="F"),
+            [self.grid[0] - self._grid_base[0]]])
 
     # ------------------------------------------------------------------ transcriptions
     def _control_symbols(self) -> tuple[ca.MX, ca.MX, ca.MX]:
@@ -620,14 +715,13 @@ class OptimalControlProblem:
         Xc_all = ca.MX.sym("X", nd * d, N)
         Zc_all = ca.MX.sym("Z", nz * d, N)
         U, Ua, Ub = self._control_symbols()
-        x0s = self.x_start[self.dyn] / self.x_nominal[self.dyn]
         X_end = Xc_all[(d - 1) * nd:, :] if nd else ca.MX(0, N)
-        X_start = ca.horzcat(ca.DM(x0s), X_end[:, :-1]) if nd else ca.MX(0, N)
+        X_start = ca.horzcat(self.X0, X_end[:, :-1]) if nd else ca.MX(0, N)
         Xc_blocks = ca.reshape(Xc_all, nd, d * N)
         Zc_blocks = ca.reshape(Zc_all, nz, d * N)
         defect, alg, quad_k, integral_k = Fmap(
-            X_start, Xc_blocks, Zc_blocks, Ua, Ub, self.sig_c0, self.sig_c1, self.ref_c0,
-            self.ref_c1, self.grid[:-1], self.h, self.p_values)
+            X_start, Xc_blocks, Zc_blocks, Ua, Ub, self.S0, self.S1, self.R0, self.R1,
+            self._grid_base[:-1] + self.T_offset, self.h, self.P)
         Z_end = Zc_all[(d - 1) * nz:, :] if nz else ca.MX(0, N)
         self._finish(w=[ca.vec(Xc_all), ca.vec(Zc_all), ca.vec(U)],
                      g_dyn=[ca.vec(defect), ca.vec(alg)], X_end=X_end, Z_end=Z_end,
@@ -657,14 +751,14 @@ class OptimalControlProblem:
             opts["calc_ic"] = True
         step = ca.integrator("step", "idas" if nz else "cvodes", dae, 0.0, 1.0, opts)
         U, Ua, Ub = self._control_symbols()
-        X = ca.DM(self.x_start[self.dyn] / self.x_nominal[self.dyn])
+        X = self.X0
         z_guess = ca.DM(self.z_start / self.z_nominal) if nz else ca.DM(0, 1)
         x_ends, z_ends, q_ends = [], [], []
         # Sequential by nature: each interval starts where the previous one ended.
         for k in range(N):
             out = step(x0=X, z0=z_guess, p=ca.vertcat(
-                Ua[:, k], Ub[:, k], self.sig_c0[:, k], self.sig_c1[:, k], self.ref_c0[:, k],
-                self.ref_c1[:, k], self.grid[k], self.h[k], self.p_values))
+                Ua[:, k], Ub[:, k], self.S0[:, k], self.S1[:, k], self.R0[:, k],
+                self.R1[:, k], self._grid_base[k] + self.T_offset, self.h[k], self.P))
             X = out["xf"]
             x_ends.append(X)
             z_ends.append(out["zf"])
@@ -678,11 +772,11 @@ class OptimalControlProblem:
                 Ub: ca.MX, quad_k: ca.MX, integral_k: ca.MX, U: ca.MX) -> None:
         """Objective, path constraints and the NLP from the per-interval pieces."""
         N, nq = self.N, self.nq
-        q0 = self.x_start[self.quad] / self.x_nominal[self.quad]
-        Q_end = ca.cumsum(quad_k, 1) + ca.repmat(ca.DM(q0), 1, N) if nq else ca.MX(0, N)
+        Q_end = ca.cumsum(quad_k, 1) + ca.repmat(self.Q0, 1, N) if nq else ca.MX(0, N)
         f_end = self.f_end.map(N)
-        path, final = f_end(self.grid[1:], X_end, Q_end, Z_end, Ub, self._end_signals(),
-                            self.p_values)
+        end_signals = self.S0 + self.S1 * ca.repmat(ca.DM(self.h).T, self.n_sig, 1)
+        path, final = f_end(self._grid_base[1:] + self.T_offset, X_end, Q_end, Z_end, Ub,
+                            end_signals, self.P)
         objective = final[:, -1] + ca.sum2(integral_k)
         self.nlp_w = ca.vertcat(*w)
         self.U_sym = U
@@ -701,8 +795,9 @@ class OptimalControlProblem:
             self.g_lower.append(self.path_lower.ravel(order="F")[idx])
             self.g_upper.append(self.path_upper.ravel(order="F")[idx])
             self.g_labels.append(("path", idx, idx.size))
+            self._path_kept = keep
         self.trajectory_function = ca.Function(
-            "trajectories", [self.nlp_w], [X_end, Q_end, Z_end, Ub, path])
+            "trajectories", [self.nlp_w, self.P_all], [X_end, Q_end, Z_end, Ub, path])
 
     def _end_signals(self) -> np.ndarray:
         return self.sig_c0 + self.sig_c1 * self.h
@@ -744,8 +839,59 @@ class OptimalControlProblem:
     # ------------------------------------------------------------------ NLP access
     @property
     def nlp(self) -> dict[str, ca.MX]:
-        """The NLP as ``{"x", "f", "g"}`` (unscaled objective), e.g. for derivative checks."""
-        return {"x": self.nlp_w, "f": self.objective_expr, "g": self.g}
+        """The NLP as ``{"x", "f", "g"}`` (unscaled objective) at the problem's parameter
+        values, e.g. for derivative checks."""
+        f, g = ca.substitute([self.objective_expr, self.g], [self.P_all],
+                             [ca.DM(self._data(self.p_values))])
+        return {"x": self.nlp_w, "f": f, "g": g}
+
+    def shift(self, t_start: float, states: Mapping[str, float] | None = None) -> None:
+        """Move the horizon to start at `t_start` [s], with the same spacing, from the given
+        state values (states not named keep theirs): the other inputs, references and path
+        bounds are evaluated on the moved grid, and the same solver is reused (a receding
+        horizon, `hydrocomp.mpc`). Bounds given as arrays over the grid move with it.
+
+        Raises:
+            KeyError: a name in `states` is not a state of the model.
+            ValueError: a bound that was infinite at some grid point becomes finite there
+                (the constraint rows are fixed when the problem is built), or a point
+                constraint's time is no longer on the grid.
+        """
+        grid = self._grid_base - self._grid_base[0] + float(t_start)
+        x_start = self.x_start.copy()
+        for name, value in (states or {}).items():
+            if name not in self.model.state_names:
+                raise KeyError(f"shift: {name!r} is not a state of model {self.model.name!r}")
+            x_start[self.model.state_names.index(name)] = float(value)
+        previous = self.grid
+        self.grid = grid
+        try:
+            lower, upper = self._path_bounds()
+        except ValueError:
+            self.grid = previous
+            raise
+        rows = self._path_rows()
+        if rows is not None:
+            keep = np.isfinite(lower) | np.isfinite(upper)
+            if np.any(keep & ~self._path_kept):
+                k, col = np.argwhere(keep & ~self._path_kept)[0]
+                self.grid = previous
+                raise ValueError(f"shift: the bound on {self.path_labels[k]!r} at t = "
+                                 f"{grid[col + 1]:g} s is finite but was infinite when the "
+                                 f"problem was built; give it a finite (wide) bound there")
+            idx = np.flatnonzero(self._path_kept.ravel(order="F"))
+            self.lbg[rows] = lower.ravel(order="F")[idx]
+            self.ubg[rows] = upper.ravel(order="F")[idx]
+        self.path_lower, self.path_upper = lower, upper
+        self.sig_c0, self.sig_c1 = self._signal_segments()
+        self.ref_c0, self.ref_c1 = self._reference_segments()
+        self.x_start = x_start
+
+    def parameter_values(self, overrides: Mapping[str, float] | None = None) -> np.ndarray:
+        """The parameter vector with `overrides` by name on top of the problem's own."""
+        if not overrides:
+            return self.p_values
+        return self.model.parameter_vector({**self.parameters, **dict(overrides)})
 
     def initial_guess(self) -> np.ndarray:
         """The NLP's start point from the warm start (or a simulation with the guesses)."""
@@ -778,6 +924,22 @@ class OptimalControlProblem:
                          .reshape(d * self.nz, self.N).ravel(order="F"))
         parts.append(U.ravel(order="F"))
         return np.concatenate(parts)
+
+    def replay(self, controls: Mapping[str, np.ndarray], *, rtol: float = 1e-8,
+               atol: float = 1e-8) -> SimulationResult:
+        """This problem's model, inputs, initial values and parameters simulated with the
+        given control values on its grid (see the module function `replay`); controls not
+        given keep their start value."""
+        unknown = sorted(set(controls) - {c.name for c in self.controls})
+        if unknown:
+            raise KeyError(f"replay: {unknown} are not controls of this problem; they are "
+                           f"{[c.name for c in self.controls]}")
+        initial = {**{n: float(v) for n, v in zip(self.model.state_names, self.x_start)},
+                   **self.initial}
+        return replay(self.model, self.grid, controls,
+                      interpolation="linear" if self.linear_controls else "constant",
+                      inputs=self.inputs, initial=initial, parameters=self.parameters,
+                      rtol=rtol, atol=atol)
 
     def _default_objective_scale(self) -> float:
         """Each term at its variables' nominal size: weight n^power (times the horizon for
@@ -820,10 +982,26 @@ class OptimalControlProblem:
             return partial
 
     # ------------------------------------------------------------------ solving
-    def solve(self, x0: np.ndarray | None = None) -> OptimalControlResult:
-        """Solve with IPOPT; returns the result even when IPOPT fails (see `success`)."""
+    def solve(self, x0: np.ndarray | None = None, *,
+              parameters: Mapping[str, float] | None = None,
+              start: OptimalControlResult | None = None) -> OptimalControlResult:
+        """Solve with IPOPT; returns the result even when IPOPT fails (see `success`).
+
+        Args:
+            x0: the NLP start point (default: `initial_guess`).
+            parameters: parameter values by name for this solve (on top of the problem's);
+                the transcription and the solver are reused.
+            start: an earlier result of this problem; IPOPT starts from its primal and dual
+                values with a small barrier parameter (a warm start, as in `continuation`).
+        """
         wall = _time.perf_counter()
-        w0 = self.initial_guess() if x0 is None else np.asarray(x0, dtype=float)
+        p_values = self.parameter_values(parameters)
+        if start is not None:
+            if start._w is None or start._w.size != self.nlp_w.numel():
+                raise ValueError("solve: `start` is not a result of this problem")
+            w0 = start._w
+        else:
+            w0 = self.initial_guess() if x0 is None else np.asarray(x0, dtype=float)
         w0 = np.clip(w0, self.lbw, self.ubw)
         guess_time = _time.perf_counter() - wall
         scale = self.objective_scale or self._default_objective_scale()
@@ -834,37 +1012,44 @@ class OptimalControlProblem:
                              np.max(self.lbw - w, initial=0.0), np.max(w - self.ubw,
                                                                       initial=0.0)))
 
-        tracker = _Tracker(self.nlp_w.numel(), self.g.numel(), violation)
-        ipopt = {"print_level": 0, "max_iter": 3000, "tol": 1e-8,
-                 "acceptable_tol": 1e-6, "mu_strategy": "adaptive"}
-        nlp_opts: dict[str, Any] = {"print_time": False, "iteration_callback": tracker}
+        ipopt: dict[str, Any] = {"print_level": 0, "max_iter": 3000, "tol": 1e-8,
+                                 "acceptable_tol": 1e-6, "mu_strategy": "adaptive"}
+        if start is not None:
+            # From a solution of a neighbouring problem: keep its active set and multipliers
+            # instead of pushing every bound inward by the default 1 %.
+            ipopt.update({"warm_start_init_point": "yes", "mu_init": 1e-6,
+                          "warm_start_bound_push": 1e-8, "warm_start_mult_bound_push": 1e-8,
+                          "warm_start_slack_bound_push": 1e-8})
+        nlp_opts: dict[str, Any] = {"print_time": False}
         if self.method == "single_shooting":
             ipopt["hessian_approximation"] = "limited-memory"
         for key, value in self.solver_options.items():
             (nlp_opts if key in ("expand", "print_time", "jit", "compiler", "jit_options")
              else ipopt)[key] = value
         nlp_opts["ipopt"] = ipopt
-        solver = ca.nlpsol("ocp", "ipopt", {"x": self.nlp_w, "f": self.objective_expr / scale,
-                                            "g": self.g}, nlp_opts)
+        solver, tracker = self._solver(scale, nlp_opts, violation)
         setup_time = _time.perf_counter() - wall - guess_time
-        sol = solver(x0=w0, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg)
+        warm = {} if start is None else {"lam_x0": start._lam_x, "lam_g0": start._lam_g}
+        sol = solver(x0=w0, p=self._data(p_values), lbx=self.lbw, ubx=self.ubw, lbg=self.lbg,
+                     ubg=self.ubg, **warm)
         stats = solver.stats()
         self._last_stats = stats
         status = str(stats.get("return_status", "unknown"))
         success = bool(stats.get("success", False))
         w = np.array(sol["x"]).ravel()
         lam_g = np.array(sol["lam_g"]).ravel()
+        lam_x = np.array(sol["lam_x"]).ravel()
         # An infeasible verdict ends at a minimizer of the constraint violation (IPOPT's
         # restoration phase); other failures keep the least-violating iterate seen.
         diagnosis = None
         if status == "Infeasible_Problem_Detected" and self._path_rows() is not None:
-            w, diagnosis = self._elastic(w, ipopt, nlp_opts)
-            lam_g = np.zeros_like(lam_g)
+            w, diagnosis = self._elastic(w, p_values, ipopt, nlp_opts)
+            lam_g, lam_x = np.zeros_like(lam_g), np.zeros_like(lam_x)
         elif not success and tracker.best is not None:
             w = tracker.best[2]
-            lam_g = np.zeros_like(lam_g)
+            lam_g, lam_x = np.zeros_like(lam_g), np.zeros_like(lam_x)
         solve_time = _time.perf_counter() - wall - guess_time
-        result = self._result(w, lam_g, success, status, {
+        result = self._result(w, lam_g, lam_x, p_values, success, status, {
             "return_status": status, "iterations": int(stats.get("iter_count", -1)),
             "solve_time_s": solve_time, "guess_time_s": guess_time,
             "solver_setup_time_s": setup_time,
@@ -876,6 +1061,57 @@ class OptimalControlProblem:
             "t_wall_total": stats.get("t_wall_total"), "elastic_status": diagnosis})
         return result
 
+    def _solver(self, scale: float, nlp_opts: dict[str, Any],
+                violation: Callable[[np.ndarray, np.ndarray], float]
+                ) -> tuple[ca.Function, _Tracker]:
+        """The IPOPT solver for these options, built once (its setup, the expansion and
+        the derivative graphs, costs as much as a short solve)."""
+        key = (scale, repr(sorted((k, repr(v)) for k, v in nlp_opts.items())))
+        if key not in self._solvers:
+            tracker = _Tracker(self.nlp_w.numel(), self.g.numel(), violation)
+            solver = ca.nlpsol("ocp", "ipopt", {"x": self.nlp_w, "p": self.P_all,
+                                                "f": self.objective_expr / scale,
+                                                "g": self.g},
+                               {**nlp_opts, "iteration_callback": tracker})
+            self._solvers[key] = (solver, tracker)
+        solver, tracker = self._solvers[key]
+        tracker.best = None
+        return solver, tracker
+
+    def continuation(self, steps: Sequence[Mapping[str, float]],
+                     x0: np.ndarray | None = None) -> OptimalControlResult:
+        """Solve a sequence of neighbouring problems, each from the previous solution: for
+        instance a smoothing width of the model narrowed step by step to its value, so that
+        IPOPT meets the sharp problem near its solution rather than from a remote start.
+        The last step is the problem wanted (``{}``: the problem's own parameters).
+
+        An intermediate step that fails (a neighbouring problem may be infeasible where the
+        wanted one is not) is skipped: the next step starts from the last solution that
+        succeeded, or from `x0` / the initial guess. Returns the last step's result, with
+        ``stats["iterations"]`` and ``stats["solve_time_s"]`` summed over the steps and
+        ``stats["continuation"]`` listing every step's parameters, status, iterations and
+        time.
+        """
+        if not steps:
+            raise ValueError("continuation: give at least one step")
+        log: list[dict[str, Any]] = []
+        start: OptimalControlResult | None = None
+        result: OptimalControlResult | None = None
+        for step in steps:
+            result = self.solve(x0, parameters=step) if start is None else \
+                self.solve(parameters=step, start=start)
+            log.append({"parameters": dict(step), "status": result.status,
+                        "iterations": result.stats["iterations"],
+                        "solve_time_s": result.stats["solve_time_s"],
+                        "objective": result.objective})
+            if result.success:
+                start = result
+        assert result is not None
+        result.stats["continuation"] = log
+        result.stats["iterations"] = sum(e["iterations"] for e in log)
+        result.stats["solve_time_s"] = sum(e["solve_time_s"] for e in log)
+        return result
+
     def _path_rows(self) -> slice | None:
         start = 0
         for kind, _, n in self.g_labels:
@@ -884,8 +1120,8 @@ class OptimalControlProblem:
             start += n
         return None
 
-    def _elastic(self, w: np.ndarray, ipopt: dict[str, Any], nlp_opts: dict[str, Any]
-                 ) -> tuple[np.ndarray, str]:
+    def _elastic(self, w: np.ndarray, p_values: np.ndarray, ipopt: dict[str, Any],
+                 nlp_opts: dict[str, Any]) -> tuple[np.ndarray, str]:
         """The least total violation of the path constraints with the model equations
         kept exact: the trajectory that shows where (and by how much) the constraints
         cannot be met."""
@@ -902,20 +1138,29 @@ class OptimalControlProblem:
         opts = {k: v for k, v in nlp_opts.items() if k != "iteration_callback"}
         opts["ipopt"] = {**ipopt, "max_iter": ipopt.get("max_iter", 3000)}
         solver = ca.nlpsol("elastic", "ipopt", {"x": ca.vertcat(self.nlp_w, e),
-                                                "f": ca.sum1(e), "g": g}, opts)
-        g0 = np.array(ca.Function("g", [self.nlp_w], [g_path])(w)).ravel()
+                                                "p": self.P_all, "f": ca.sum1(e), "g": g},
+                           opts)
+        data = self._data(p_values)
+        g0 = np.array(ca.Function("g", [self.nlp_w, self.P_all], [g_path])(w, data)).ravel()
         e0 = np.maximum(np.maximum(self.lbg[rows] - g0, g0 - self.ubg[rows]), 0.0)
-        sol = solver(x0=np.concatenate([w, e0]), lbx=np.concatenate([self.lbw, np.zeros(n)]),
+        sol = solver(x0=np.concatenate([w, e0]), p=data,
+                     lbx=np.concatenate([self.lbw, np.zeros(n)]),
                      ubx=np.concatenate([self.ubw, np.full(n, np.inf)]), lbg=lbg, ubg=ubg)
         return np.array(sol["x"]).ravel()[:w.size], str(solver.stats()["return_status"])
 
-    def _result(self, w: np.ndarray, lam_g: np.ndarray, success: bool, status: str,
-                stats: dict[str, Any]) -> OptimalControlResult:
+    def _result(self, w: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray,
+                p_values: np.ndarray, success: bool, status: str, stats: dict[str, Any]
+                ) -> OptimalControlResult:
         model = self.model
-        X_end, Q_end, Z_end, Ub, path = (np.array(v) for v in self.trajectory_function(w))
-        U = w[self._u_slice].reshape(self.n_u_nodes, self.nc).T
+        data = self._data(p_values)
+        X_end, Q_end, Z_end, Ub, path = (np.array(v) for v in
+                                         self.trajectory_function(w, data))
+        # IPOPT relaxes bounds by about 1e-8 internally; the controls reported are within
+        # them, so that they can be fed back to a model that checks its input ranges.
+        U = np.clip(w[self._u_slice].reshape(self.n_u_nodes, self.nc).T,
+                    self.u_lower[:, None], self.u_upper[:, None])
         objective, smoothing = (float(v) for v in ca.Function(
-            "f", [self.nlp_w], [self.objective_expr, self.smoothing_expr])(w))
+            "f", [self.nlp_w, self.P_all], [self.objective_expr, self.smoothing_expr])(w, data))
         stats["smoothing_cost"] = smoothing
         N = self.N
         xd = np.hstack([(self.x_start[self.dyn] / self.x_nominal[self.dyn])[:, None],
@@ -929,15 +1174,16 @@ class OptimalControlProblem:
         sig0 = self.sig_c0[:, :1] if N else np.zeros((self.n_sig, 1))
         sig = np.hstack([sig0, self._end_signals()])
         values = np.array(self.f_observe.map(N + 1)(self.grid, xd, xq, z, uc, sig,
-                                                      self.p_values))
+                                                      p_values))
         traj = {n: values[k] for k, n in enumerate(model.observable_names)}
         for k, n in enumerate(model.parameter_names):
-            traj.setdefault(n, np.full(N + 1, self.p_values[k]))
+            traj.setdefault(n, np.full(N + 1, p_values[k]))
         controls = {c.name: U[i].copy() for i, c in enumerate(self.controls)}
-        g = np.array(ca.Function("g", [self.nlp_w], [self.g])(w)).ravel()
+        g = np.array(ca.Function("g", [self.nlp_w, self.P_all], [self.g])(w, data)).ravel()
         violations, active = self._classify(g, lam_g)
         return OptimalControlResult(self.grid.copy(), objective, success, status, controls,
-                                    stats, violations, active, traj)
+                                    stats, violations, active, traj, _w=w.copy(),
+                                    _lam_x=lam_x.copy(), _lam_g=lam_g.copy())
 
     def _classify(self, g: np.ndarray, lam_g: np.ndarray
                   ) -> tuple[list[Violation], dict[str, list[float]]]:

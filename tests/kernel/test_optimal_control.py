@@ -223,3 +223,57 @@ def test_quadrature_integrates_the_collocated_trajectory(degree):
                           objective=Integral("mass.effort"), degree=degree)
     assert res.objective == pytest.approx(2.0, rel=1e-9)
     np.testing.assert_allclose(res["mass.v"], grid, atol=1e-9)
+
+
+def test_parameters_of_a_solve_equal_a_problem_built_with_them():
+    # Two routes to the problem with twice the leakage: the parameter passed to one solve
+    # of a built problem (an NLP parameter), and a problem built with it.
+    p_target, q_max = 10e6, 4e-4
+    direct = volume_problem(q_max)
+    base = direct.solve(parameters={"leak.K": 2 * K})
+    rebuilt = OptimalControlProblem(
+        charged_volume(), direct.grid, controls=[Control("pump.q", 0.0, q_max)],
+        objective=Integral("pump.q"), constraints=[Path.at("volume.p", 1.0, lower=p_target)],
+        initial={"volume.p": 0.0}, parameters={"leak.K": 2 * K}).solve()
+    assert base.success and rebuilt.success
+    assert base.objective == pytest.approx(rebuilt.objective, rel=1e-9)
+    # And the solve with the problem's own values is unchanged by the one before it.
+    assert direct.solve().objective == pytest.approx(q_max * charging_time(q_max, p_target),
+                                                     rel=1e-6)
+
+
+def test_continuation_ends_at_the_direct_optimum():
+    # Leakage stepped from K/4 up to K, each step from the previous solution: the last
+    # step is the problem itself, so it ends where a direct solve does (the analytic
+    # delivered volume q_max tau).
+    p_target, q_max = 10e6, 2e-4
+    problem = volume_problem(q_max)
+    res = problem.continuation([{"leak.K": K / 4}, {"leak.K": K / 2}, {}])
+    assert res.success
+    assert [step["parameters"] for step in res.stats["continuation"]] == [
+        {"leak.K": K / 4}, {"leak.K": K / 2}, {}]
+    assert res.objective == pytest.approx(q_max * charging_time(q_max, p_target), rel=1e-6)
+    assert res.stats["iterations"] == sum(s["iterations"] for s in res.stats["continuation"])
+
+
+def test_replay_by_sundials_reproduces_the_collocated_optimum():
+    # The optimal flow of the charging problem, held over each interval and integrated by
+    # CVODES instead of collocated: the same pressure at the grid points.
+    problem = volume_problem(2e-4)
+    res = problem.solve()
+    again = problem.replay(res.controls)
+    np.testing.assert_allclose(again["volume.p"], res["volume.p"], rtol=1e-6, atol=1.0)
+    with pytest.raises(KeyError, match="not controls"):
+        problem.replay({"leak.K": np.zeros(problem.N)})
+    with pytest.raises(ValueError, match="needs 51 values"):
+        problem.replay({"pump.q": np.zeros(3)})
+
+
+def test_continuation_skips_a_failed_intermediate_step():
+    # With three times the leakage the 10 MPa target is out of reach (q_max / 3K = 6.7 MPa):
+    # that step fails, and the problem itself is then solved from the initial guess.
+    p_target, q_max = 10e6, 2e-4
+    res = volume_problem(q_max).continuation([{"leak.K": 3 * K}, {}])
+    statuses = [step["status"] for step in res.stats["continuation"]]
+    assert statuses[0] == "Infeasible_Problem_Detected" and res.success
+    assert res.objective == pytest.approx(q_max * charging_time(q_max, p_target), rel=1e-6)
