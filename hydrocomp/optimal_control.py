@@ -24,6 +24,14 @@ Other inputs follow their given values (a constant, a callable of time or a `Tim
 time tables inside the model theirs. A table's breakpoint should lie on the grid (a held
 step in the middle of an interval is smeared over it); one that does not is warned about.
 
+The model's parameters, the initial states, the other inputs' and the references'
+segments and the grid's time offset are parameters of the NLP, not constants in it: one
+solver serves a re-solve with other parameter values (`solve(parameters=...)`), a
+`continuation` through neighbouring problems, and a horizon moved along in time (`shift`,
+the receding horizon of `hydrocomp.mpc`). `replay` integrates given controls with SUNDIALS,
+independently of the transcription: the check that a transcribed optimum is what the model
+does with its controls, and the feasible start a bound is compared with.
+
 Infeasibility and non-convergence raise `OptimalControlError`, which names the constraints
 violated and the times where they are violated, and carries the result at the best iterate:
 for an infeasible problem the trajectory that satisfies the model equations exactly and
