@@ -1,16 +1,18 @@
 """The swing cycle's least-input-energy solve: Radau collocation against single shooting on
 the same problem.
 
-    python benchmarks/optimal_cycle.py [--t-end 20] [--dt 0.1] [--motor fixed]
+    python benchmarks/optimal_cycle.py [--t-end 5] [--dt 0.1] [--motor fixed]
         [--whole-cycle]
 
 Both transcriptions of `hydrocomp.library.optimal_cycle.solve_cycle` (velocity control,
-tracking band widened to contain the PID trajectory, warm start from the PID): collocation
-(degree 3, exact Hessian) and single shooting (CVODES over each interval, the controls the
-only NLP variables, limited-memory Hessian). Prints per method the grid size, the NLP size,
-IPOPT's iterations and status, the wall time and the optimal E_in, and the time ratio
-measured in the same run. ``--whole-cycle`` adds the collocation solve of the whole 160 s
-cycle (target: under 2 minutes on a 0.1 s grid). No assertion: a measurement.
+tracking band widened to contain the PID trajectory, started from the PID's controls held
+on the grid): collocation (degree 3, exact Hessian, with the make-up valve continuation)
+and single shooting (CVODES over each interval, the controls the only NLP variables,
+limited-memory Hessian, no continuation: the integrator resolves the valve). Prints per
+method the grid size, the NLP size, IPOPT's iterations and status, the wall time and the
+optimal E_in, and the time ratio measured in the same run. ``--whole-cycle`` adds the
+collocation solve of the whole 160 s cycle (target: under 2 minutes on a 0.1 s grid). No
+assertion: a measurement.
 """
 
 from __future__ import annotations
@@ -23,23 +25,26 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hydrocomp.library.excavator import SwingCase  # noqa: E402
-from hydrocomp.library.optimal_cycle import solve_cycle  # noqa: E402
+from hydrocomp.library.optimal_cycle import MAKEUP_CONTINUATION, solve_cycle  # noqa: E402
 from hydrocomp.library.swing_study import run_case  # noqa: E402
 
 
 def measure(method: str, motor: str, t_end: float | None, dt: float, pid) -> dict:
     wall = time.perf_counter()
-    opt, _, problem = solve_cycle("velocity", motor, t_end=t_end, dt=dt, method=method,
-                                  pid=pid, solver_options={"max_iter": 3000})
-    return {"method": method, "horizon": opt.t[-1], "intervals": problem.N,
-            "variables": opt.stats["n_variables"], "iterations": opt.stats["iterations"],
+    continuation = () if method == "single_shooting" else MAKEUP_CONTINUATION
+    bound = solve_cycle("velocity", motor, t_end=t_end, dt=dt, method=method, pid=pid,
+                        solver_options={"max_iter": 3000}, continuation=continuation)
+    opt = bound.optimal
+    return {"method": method, "horizon": opt.t[-1], "intervals": bound.problem.N,
+            "variables": opt.stats["n_variables"],
+            "iterations": opt.stats["iterations"],
             "status": opt.status, "time": time.perf_counter() - wall,
             "E_in": opt.final("energy.pump_shaft")}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--t-end", type=float, default=20.0)
+    parser.add_argument("--t-end", type=float, default=5.0)
     parser.add_argument("--dt", type=float, default=0.1)
     parser.add_argument("--motor", choices=["fixed", "variable"], default="fixed")
     parser.add_argument("--whole-cycle", action="store_true")

@@ -221,6 +221,9 @@ class SwingParameters:
     motor_law: EfficiencyLaw = THESIS_MOTOR_LAW
     #: How both machines evaluate their laws; `RAW_ZERO_SWASH` removes the zero-swash drag.
     regularization: Regularization = DEFAULT_REGULARIZATION
+    #: Width [Pa] of the make-up valve's rounded opening (`CheckValve.transition_width`;
+    #: the valve is a reconstruction, the thesis describes none).
+    makeup_transition_width: float = 1.0e4
 
 
 @dataclass(frozen=True)
@@ -305,7 +308,7 @@ def _assemble(motor: str, p: SwingParameters, name: str,
         Hose("hose", p_start=p.initial_pressure),
         LaminarLeakage("leakage"),
         ReliefValve("relief", cracking_pressure=p.relief_pressure),
-        CheckValve("makeup"),
+        CheckValve("makeup", transition_width=p.makeup_transition_width),
         (FixedDisplacementMotor if motor == "fixed" else VariableDisplacementMotor)(
             "motor", displacement=p.motor_displacement, viscosity=p.viscosity,
             efficiency=p.motor_law, regularization=p.regularization),

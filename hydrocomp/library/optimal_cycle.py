@@ -29,18 +29,23 @@ import csv
 import json
 import math
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..component import TimeTable
 from ..model import Model
+from ..mpc import ClosedLoopResult, ModelPredictiveController, closed_loop
 from ..optimal_control import (
     Control,
     Final,
     OptimalControlError,
     OptimalControlProblem,
     OptimalControlResult,
+    control_nodes,
+    replay,
 )
 from ..optimal_control import Path as PathConstraint
 from ..simulate import SimulationResult
@@ -64,6 +69,19 @@ DEFAULT_BAND = 30 * RPM
 DEFAULT_ANGLE_TOLERANCE = math.radians(1.0)
 #: Smallest motor swash fraction commanded (the schedule's floor, `MotorDisplacementSchedule`).
 MOTOR_MIN_FRACTION = 0.05
+#: Room left between a widened band edge and the trajectory it was widened to contain, as a
+#: fraction of the band (or angle tolerance): an interior-point solver started on a bound
+#: edge has no interior to move in.
+WIDENING_MARGIN = 0.02
+#: Make-up valve opening widths [Pa] solved first, each from the previous solution, before
+#: the circuit's own (`CheckValve.transition_width`, 0.01 MPa). Where the pump leaves the
+#: line to the make-up valve (coasting) and takes it back, the line pressure crosses the
+#: valve's opening and the machines' low-pressure roundings, sharp on the scale of the
+#: 0.1 s grid. On the first 60 s IPOPT does not converge in 1,500 iterations on the circuit
+#: itself from the PID's start, and does in 99 + 239 through the rounder valve (README); a
+#: step that fails (the rounder valve brakes less, so a tight coast-down band can be out of
+#: its reach) is skipped.
+MAKEUP_CONTINUATION = (1.0e5,)
 
 
 def open_loop_model(motor: str, cycle: WorkCycle, params: SwingParameters | None = None
@@ -77,11 +95,22 @@ def open_loop_model(motor: str, cycle: WorkCycle, params: SwingParameters | None
     return s.compile()
 
 
+def _widen(lower: np.ndarray, upper: np.ndarray, grid: np.ndarray, name: str,
+           trajectories: Sequence[SimulationResult], margin: float
+           ) -> tuple[np.ndarray, np.ndarray]:
+    for traj in trajectories:
+        v = np.interp(grid, traj.t, traj[name])
+        lower, upper = np.minimum(lower, v - margin), np.maximum(upper, v + margin)
+    return lower, upper
+
+
 def velocity_band(cycle: WorkCycle, grid: np.ndarray, band: float, inertia: float,
-                  pid: SimulationResult | None = None) -> tuple[np.ndarray, np.ndarray]:
+                  *contained: SimulationResult, margin: float = 0.0
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper motor-speed bounds [rad/s] on the grid: desired +- band, the upper
     edge relaxed to the coast-down under the load torque alone (dw/dt = -T_load/J, which
-    friction only makes faster), and widened to contain the PID's trajectory."""
+    friction only makes faster), and widened to contain each `contained` trajectory with
+    `margin` [rad/s] to spare."""
     desired = cycle.speed(grid)
     load = cycle.load_torque(grid)
     lower = desired - band
@@ -89,24 +118,29 @@ def velocity_band(cycle: WorkCycle, grid: np.ndarray, band: float, inertia: floa
     for k in range(1, grid.size):
         coast = upper[k - 1] - (grid[k] - grid[k - 1]) * max(load[k - 1], 0.0) / inertia
         upper[k] = max(upper[k], coast)
-    if pid is not None:
-        w = np.interp(grid, pid.t, pid["inertia.w"])
-        lower, upper = np.minimum(lower, w), np.maximum(upper, w)
-    return lower, upper
+    return _widen(lower, upper, grid, "inertia.w", contained, margin)
 
 
 def angle_band(cycle: WorkCycle, grid: np.ndarray, tolerance: float,
-               pid: SimulationResult | None = None, gear_ratio: float = 166.0
+               *contained: SimulationResult, gear_ratio: float = 166.0, margin: float = 0.0
                ) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper swing-angle bounds [rad] on the grid: the target (held, or the
     integral of the desired speed through the `gear_ratio`) +- tolerance, widened to contain
-    the PID's trajectory."""
+    each `contained` trajectory with `margin` [rad] to spare."""
     target = cycle.target_angle(grid, gear_ratio)
-    lower, upper = target - tolerance, target + tolerance
-    if pid is not None:
-        phi = np.interp(grid, pid.t, pid["swing_angle.angle"])
-        lower, upper = np.minimum(lower, phi), np.maximum(upper, phi)
-    return lower, upper
+    return _widen(target - tolerance, target + tolerance, grid, "swing_angle.angle",
+                  contained, margin)
+
+
+class CycleBound(NamedTuple):
+    """`solve_cycle`'s answer: the optimum; the PID + table simulation; the PID's controls
+    held on the control grid and simulated on the open-loop circuit (`replay`), the
+    feasible point the optimum is compared with and started from; and the problem."""
+
+    optimal: OptimalControlResult
+    pid: SimulationResult
+    pid_held: SimulationResult
+    problem: OptimalControlProblem
 
 
 def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 0.1,
@@ -114,13 +148,19 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
                 angle_tolerance: float = DEFAULT_ANGLE_TOLERANCE,
                 cycle: WorkCycle | None = None, t_end: float | None = None,
                 method: str = "collocation", solver_options: dict[str, Any] | None = None,
-                pid: SimulationResult | None = None,
-                ) -> tuple[OptimalControlResult, SimulationResult, OptimalControlProblem]:
+                pid: SimulationResult | None = None, margin: float = WIDENING_MARGIN,
+                params: SwingParameters | None = None,
+                continuation: Sequence[float] = MAKEUP_CONTINUATION,
+                start: OptimalControlResult | None = None) -> CycleBound:
     """The least-E_in trajectory of one case on a `dt` [s] grid over the cycle (or its first
-    `t_end` seconds). Returns the optimum, the PID + table simulation it is compared with
-    (and warm-started from) and the problem."""
+    `t_end` seconds), started from the PID's controls held on the grid. Where the PID (or
+    its held replay) leaves the tracking band, the band is widened to contain it with
+    `margin` (a fraction of the band or angle tolerance) to spare. `continuation` lists
+    make-up valve opening widths [Pa] solved first (see `MAKEUP_CONTINUATION`); the
+    result is always the circuit's own. `start` (an earlier optimum, e.g. on a coarser
+    grid) replaces the PID's held controls as the start point."""
     cycle = cycle or work_cycle()
-    case = SwingCase(control, motor, cycle=cycle)
+    case = SwingCase(control, motor, cycle=cycle, params=params or SwingParameters())
     if pid is None:
         _, pid = run_case(case)
     horizon = cycle.duration if t_end is None else float(t_end)
@@ -130,24 +170,97 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
                          f"{horizon} s")
     grid = np.linspace(0.0, horizon, n + 1)
     params = case.params
+    setup = _setup(control, motor, cycle, params, grid, pid, band, angle_tolerance, margin)
+    initial = initial_conditions(params)
+    options = {"expand": True, **(solver_options or {})}
+    problem = OptimalControlProblem(
+        setup.model, grid, controls=setup.controls, objective=Final("energy.pump_shaft"),
+        constraints=[setup.constraint], initial=initial, degree=degree,
+        method=method, warm_start=setup.pid_held if start is None else start,
+        solver_options=options)
+    if continuation:
+        steps = [{"makeup.transition_width": float(w)} for w in continuation] + [{}]
+        optimal = problem.continuation(steps)
+    else:
+        optimal = problem.solve()
+    return CycleBound(optimal, pid, setup.pid_held, problem)
+
+
+class _Setup(NamedTuple):
+    model: Model
+    controls: list[Control]
+    pid_held: SimulationResult
+    constraint: PathConstraint
+
+
+def _setup(control: str, motor: str, cycle: WorkCycle, params: SwingParameters,
+           grid: np.ndarray, pid: SimulationResult, band: float, angle_tolerance: float,
+           margin: float) -> _Setup:
+    """The open-loop circuit, its controls, the PID's controls held on `grid` and replayed
+    on it, and the tracking band on `grid` widened to contain both PID trajectories."""
     model = open_loop_model(motor, cycle, params)
     controls = [Control("pump.swash_fraction", 0.0, 1.0)]
     if motor == "variable":
         controls.append(Control("motor.swash_fraction", MOTOR_MIN_FRACTION, 1.0))
+    # The PID's controls held over each interval: a trajectory of the open-loop circuit
+    # that the transcription represents (the continuous PID's is not one, it moves within
+    # an interval), so widening the band around it keeps the problem feasible.
+    held = control_nodes(pid, [c.name for c in controls], grid)
+    for c in controls:
+        held[c.name] = np.clip(held[c.name], c.lower, c.upper)
+    pid_held = replay(model, grid, held, initial=initial_conditions(params))
     if control == "velocity":
-        lower, upper = velocity_band(cycle, grid, band, params.inertia, pid)
-        constraints = [PathConstraint("inertia.w", lower=lower, upper=upper)]
+        lower, upper = velocity_band(cycle, grid, band, params.inertia, pid, pid_held,
+                                     margin=margin * band)
+        name = "inertia.w"
     elif control == "position":
-        lower, upper = angle_band(cycle, grid, angle_tolerance, pid, params.gear_ratio)
-        constraints = [PathConstraint("swing_angle.angle", lower=lower, upper=upper)]
+        lower, upper = angle_band(cycle, grid, angle_tolerance, pid, pid_held,
+                                  gear_ratio=params.gear_ratio,
+                                  margin=margin * angle_tolerance)
+        name = "swing_angle.angle"
     else:
         raise ValueError(f"control must be 'velocity' or 'position', got {control!r}")
-    options = {"expand": True, **(solver_options or {})}
-    problem = OptimalControlProblem(
-        model, grid, controls=controls, objective=Final("energy.pump_shaft"),
-        constraints=constraints, initial=initial_conditions(params), degree=degree,
-        method=method, warm_start=pid, solver_options=options)
-    return problem.solve(), pid, problem
+    return _Setup(model, controls, pid_held, PathConstraint(name, lower=lower, upper=upper))
+
+
+class CycleMpc(NamedTuple):
+    """`run_mpc`'s answer: the closed loop, the controller, the PID + table simulation and
+    the band the controller kept to."""
+
+    run: ClosedLoopResult
+    controller: ModelPredictiveController
+    pid: SimulationResult
+    band: tuple[np.ndarray, np.ndarray]
+
+
+def run_mpc(control: str = "velocity", motor: str = "fixed", *, t_end: float = 20.0,
+            dt: float = 0.1, horizon: int = 20, degree: int = 3, band: float = DEFAULT_BAND,
+            angle_tolerance: float = DEFAULT_ANGLE_TOLERANCE, cycle: WorkCycle | None = None,
+            params: SwingParameters | None = None, pid: SimulationResult | None = None,
+            margin: float = WIDENING_MARGIN) -> CycleMpc:
+    """Model-predictive control of the open-loop circuit over the first `t_end` seconds:
+    every `dt` seconds the least E_in over the next `horizon` intervals within the same
+    band as `solve_cycle`'s (widened to contain the PID), the first control applied to the
+    circuit (simulated by SUNDIALS between samples). It has no terminal condition, so it
+    spends less than the whole-cycle optimum near the end of its horizon and pays for it
+    later: the bound is what it approaches as the horizon grows."""
+    cycle = cycle or work_cycle()
+    params = params or SwingParameters()
+    if pid is None:
+        _, pid = run_case(SwingCase(control, motor, cycle=cycle, params=params))
+    n = int(round((min(t_end + horizon * dt, cycle.duration)) / dt))
+    grid = np.linspace(0.0, n * dt, n + 1)
+    setup = _setup(control, motor, cycle, params, grid, pid, band, angle_tolerance, margin)
+    c = setup.constraint
+    constraint = PathConstraint(c.name, lower=TimeTable(grid, c.lower),
+                                upper=TimeTable(grid, c.upper))
+    model = setup.model
+    controller = ModelPredictiveController(
+        model, dt, horizon, controls=setup.controls, objective=Final("energy.pump_shaft"),
+        constraints=[constraint], degree=degree, initial=initial_conditions(params),
+        solver_options={"expand": True})
+    run = closed_loop(model, controller, t_end, initial=initial_conditions(params))
+    return CycleMpc(run, controller, pid, (np.asarray(c.lower), np.asarray(c.upper)))
 
 
 def _energies(get) -> dict[str, float]:
@@ -158,8 +271,10 @@ def _energies(get) -> dict[str, float]:
 
 
 def summarize(control: str, motor: str, opt: OptimalControlResult, pid: SimulationResult,
-              dt: float, degree: int) -> dict[str, Any]:
-    """Energies and tracking of the optimum beside the PID + table simulation."""
+              dt: float, degree: int, pid_held: SimulationResult | None = None
+              ) -> dict[str, Any]:
+    """Energies and tracking of the optimum beside the PID + table simulation (and the
+    PID's controls held on the grid, the start of the solve, when given)."""
     horizon = float(opt.t[-1])
     cut = pid.t <= horizon + 1e-9
 
@@ -179,7 +294,9 @@ def summarize(control: str, motor: str, opt: OptimalControlResult, pid: Simulati
                    "rms_tracking_error": float(np.sqrt(np.mean(pid_error**2))),
                    "max_abs_tracking_error": float(np.max(np.abs(pid_error))),
                    "peak_pressure_Pa": float(np.max(pid["hose.p"][cut]))}
-    bound_holds = optimal["E_in_J"] <= pid_summary["E_in_J"]
+    held = None if pid_held is None else _energies(pid_held.final)
+    bound_holds = optimal["E_in_J"] <= pid_summary["E_in_J"] and (
+        held is None or optimal["E_in_J"] <= held["E_in_J"])
     if not bound_holds:
         # The PID trajectory is feasible for the same band: IPOPT stopped at a local
         # optimum (or the transcription differs from the simulation by more than the gap).
@@ -191,12 +308,47 @@ def summarize(control: str, motor: str, opt: OptimalControlResult, pid: Simulati
         "control": control, "motor": motor, "horizon_s": horizon, "control_grid_s": dt,
         "bound_holds": bound_holds,
         "collocation_degree": degree, "tracking_unit": unit,
-        "optimal": optimal, "pid": pid_summary,
+        "optimal": optimal, "pid": pid_summary, "pid_held_on_grid": held,
         "thesis_table11_efficiency": THESIS_TABLE11[(control, motor)] / 100,
         "input_energy_saved_vs_pid_J": pid_summary["E_in_J"] - optimal["E_in_J"],
         "solver": {k: v for k, v in opt.stats.items() if not isinstance(v, dict)},
         "success": opt.success,
     }
+
+
+def summarize_replay(opt: OptimalControlResult, again: SimulationResult, lower: np.ndarray,
+                     upper: np.ndarray, name: str) -> dict[str, Any]:
+    """The optimum's controls integrated by SUNDIALS (`OptimalControlProblem.replay`)
+    beside the transcription: E_in, and how far the tracked variable leaves the band
+    [rad/s or rad] at the grid points after the first."""
+    v = again[name][1:]
+    outside = np.maximum(lower[1:] - v, v - upper[1:])
+    k = int(np.argmax(outside))
+    e_in = again.final("energy.pump_shaft")
+    return {"E_in_J": e_in,
+            "E_in_relative_difference": e_in / opt.final("energy.pump_shaft") - 1,
+            "max_band_excess": float(max(outside[k], 0.0)),
+            "max_band_excess_time_s": float(again.t[k + 1])}
+
+
+def summarize_mpc(mpc: CycleMpc) -> dict[str, Any]:
+    """Energies, band keeping and per-step solve times of a `run_mpc` run."""
+    run, traj = mpc.run, mpc.run.trajectory
+    lower, upper = mpc.band
+    name = "inertia.w" if "inertia.w" in mpc.controller.problem.path_labels \
+        else "swing_angle.angle"
+    grid = mpc.controller.dt * np.arange(lower.size)
+    v = traj[name]
+    outside = np.maximum(np.interp(traj.t, grid, lower) - v, v - np.interp(traj.t, grid, upper))
+    return {**_energies(traj.final), "completed": run.completed, "error": run.error,
+            "horizon_intervals": mpc.controller.horizon,
+            "samples": run.stats["samples"],
+            "max_band_excess": float(max(np.max(outside[1:], initial=0.0), 0.0)),
+            "failed_steps": sum(s.status != "Solve_Succeeded" for s in run.steps),
+            "solve_time_mean_s": run.stats["solve_time_mean_s"],
+            "solve_time_max_s": run.stats["solve_time_max_s"],
+            "iterations_mean": run.stats["iterations_mean"],
+            "wall_time_s": run.stats["wall_time_s"]}
 
 
 def write_outputs(summary: dict[str, Any], opt: OptimalControlResult, pid: SimulationResult,
@@ -269,17 +421,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="half-width of the speed tracking band [rpm]")
     parser.add_argument("--t-end", type=float, default=None,
                         help="optimize only the first T seconds of the cycle")
+    parser.add_argument("--mpc-horizon", type=int, default=0,
+                        help="also run model-predictive control with this many intervals "
+                             "of prediction on the same band (0: not run)")
     parser.add_argument("--out", type=Path, default=Path("out/optimal_cycle"))
 
 
 def run(args: argparse.Namespace) -> int:
     try:
-        opt, pid, _ = solve_cycle(args.control, args.motor, dt=args.dt, degree=args.degree,
-                                  band=args.band_rpm * RPM, t_end=args.t_end)
+        bound = solve_cycle(args.control, args.motor, dt=args.dt, degree=args.degree,
+                            band=args.band_rpm * RPM, t_end=args.t_end)
     except OptimalControlError as err:
         print(err)
         return 1
-    summary = summarize(args.control, args.motor, opt, pid, args.dt, args.degree)
+    opt, pid = bound.optimal, bound.pid
+    summary = summarize(args.control, args.motor, opt, pid, args.dt, args.degree,
+                        pid_held=bound.pid_held)
+    band = bound.problem.constraints[0]
+    summary["optimal"]["sundials_replay"] = summarize_replay(
+        opt, bound.problem.replay(opt.controls), np.asarray(band.lower),
+        np.asarray(band.upper), band.name)
+    if args.mpc_horizon:
+        mpc = run_mpc(args.control, args.motor, t_end=float(opt.t[-1]), dt=args.dt,
+                      horizon=args.mpc_horizon, degree=args.degree, band=args.band_rpm * RPM,
+                      pid=pid)
+        summary["mpc"] = summarize_mpc(mpc)
     write_outputs(summary, opt, pid, args.out)
     flat = {"E_in_optimal_J": summary["optimal"]["E_in_J"],
             "E_in_pid_J": summary["pid"]["E_in_J"],
@@ -288,6 +454,9 @@ def run(args: argparse.Namespace) -> int:
             "efficiency_thesis": summary["thesis_table11_efficiency"],
             "ipopt_iterations": summary["solver"]["iterations"],
             "solve_time_s": summary["solver"]["solve_time_s"]}
+    if "mpc" in summary:
+        flat.update({"E_in_mpc_J": summary["mpc"]["E_in_J"],
+                     "mpc_solve_time_mean_s": summary["mpc"]["solve_time_mean_s"]})
     print(json.dumps(flat, indent=2))
     print(f"wrote {args.out}")
     return 0 if opt.success and summary["bound_holds"] else 1

@@ -11,7 +11,14 @@ import pytest
 
 from hydrocomp.cli import main
 from hydrocomp.library.excavator import ENERGY_TERMS, RPM, SwingParameters, work_cycle
-from hydrocomp.library.optimal_cycle import DEFAULT_BAND, solve_cycle, velocity_band
+from hydrocomp.library.optimal_cycle import (
+    DEFAULT_BAND,
+    WIDENING_MARGIN,
+    run_mpc,
+    solve_cycle,
+    summarize_replay,
+    velocity_band,
+)
 
 
 def energy_balance_residual(opt) -> float:
@@ -33,13 +40,16 @@ def window():
 
 
 def test_optimum_needs_no_more_input_energy_than_the_pid_on_the_same_band(window):
-    opt, pid, problem = window
+    opt, pid, pid_held, problem = window
     assert opt.success
     e_pid = float(np.interp(20.0, pid.t, pid["energy.pump_shaft"]))
+    # Both PID trajectories lie in the band: the continuous one and its controls held on
+    # the grid (the feasible point the solve starts from).
+    assert opt.final("energy.pump_shaft") <= pid_held.final("energy.pump_shaft")
     assert opt.final("energy.pump_shaft") <= e_pid
     # Inside the band at every grid point (IPOPT's tolerance, scaled by 100 rad/s).
     lower, upper = velocity_band(work_cycle(), opt.t, DEFAULT_BAND, SwingParameters().inertia,
-                                 pid)
+                                 pid, pid_held, margin=WIDENING_MARGIN * DEFAULT_BAND)
     w = opt["inertia.w"]
     assert np.all(w[1:] >= lower[1:] - 1e-5) and np.all(w[1:] <= upper[1:] + 1e-5)
     assert np.all((opt.controls["pump.swash_fraction"] >= -1e-8)
@@ -49,8 +59,30 @@ def test_optimum_needs_no_more_input_energy_than_the_pid_on_the_same_band(window
 def test_optimum_conserves_energy(window):
     # The quadratures of the collocated trajectory close the energy account as the
     # simulation's do (tests/library/test_swing.py), to the transcription's accuracy.
-    opt, _, _ = window
+    opt = window.optimal
     assert abs(energy_balance_residual(opt)) < 1e-3
+
+
+def test_optimal_controls_replayed_by_sundials_give_the_same_energy_and_band(window):
+    # A second route: the optimal controls, held over each interval, integrated by CVODES
+    # at 1e-8 instead of collocated. What the transcription reports must be what the
+    # circuit does with those controls, to the accuracy the issue asks of the grid (0.5 %;
+    # measured 0.2 %: the pressure transients are faster than the 0.1 s intervals).
+    opt, pid, pid_held, problem = window
+    again = problem.replay(opt.controls)
+    e_opt, e_again = opt.final("energy.pump_shaft"), again.final("energy.pump_shaft")
+    assert e_again == pytest.approx(e_opt, rel=5e-3)
+    lower, upper = velocity_band(work_cycle(), opt.t, DEFAULT_BAND, SwingParameters().inertia,
+                                 pid, pid_held, margin=WIDENING_MARGIN * DEFAULT_BAND)
+    w = again["inertia.w"]
+    excess = np.max(np.maximum(lower[1:] - w[1:], w[1:] - upper[1:]))
+    # The collocated speed is in the band (the first test); SUNDIALS's, with the same
+    # controls, leaves it by the transcription's error: below a third of the band's
+    # half-width (measured 6 rpm, in the spin-up from rest, where the hose pressure
+    # settles within milliseconds of each 0.1 s interval).
+    assert excess < DEFAULT_BAND / 3
+    assert summarize_replay(opt, again, lower, upper, "inertia.w")["max_band_excess"] == \
+        pytest.approx(max(excess, 0.0))
 
 
 def test_band_upper_edge_follows_the_coast_down():
@@ -66,10 +98,14 @@ def test_band_upper_edge_follows_the_coast_down():
 def test_cli_writes_summary_and_trajectories(tmp_path):
     out = tmp_path / "opt"
     code = main(["optimal-cycle", "--control", "velocity", "--motor", "variable",
-                 "--t-end", "3", "--out", str(out)])
+                 "--t-end", "3", "--mpc-horizon", "10", "--out", str(out)])
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["optimal"]["E_in_J"] <= summary["pid"]["E_in_J"]
+    # The controller runs the same band: the optimum bounds it (transcription accuracy).
+    assert summary["mpc"]["samples"] == 30 and summary["mpc"]["completed"]
+    assert summary["mpc"]["E_in_J"] >= summary["optimal"]["E_in_J"] * (1 - 5e-3)
+    assert summary["mpc"]["solve_time_mean_s"] > 0
     assert summary["solver"]["n_intervals"] == 30
     header = (out / "trajectories.csv").read_text().splitlines()[0]
     assert "optimal.motor.swash_fraction" in header
@@ -94,3 +130,22 @@ def test_grid_refinement_moves_the_optimum_by_less_than_half_a_percent():
     fine, _, _ = solve_cycle("velocity", "fixed", t_end=40.0, dt=0.05, pid=pid, cycle=cycle)
     change = fine.final("energy.pump_shaft") / coarse.final("energy.pump_shaft") - 1
     assert math.fabs(change) < 5e-3
+
+
+def test_mpc_tracks_the_band_and_needs_at_least_the_bound(window):
+    # Receding horizon of 2 s on the same band, the circuit integrated by SUNDIALS between
+    # samples: a feasible trajectory of the same problem, so the whole-window optimum is a
+    # lower bound on its E_in (to the transcription's accuracy, 0.5 % as above).
+    opt, pid, pid_held, _ = window
+    mpc = run_mpc("velocity", "fixed", t_end=20.0, horizon=20, pid=pid)
+    run = mpc.run
+    assert run.completed
+    assert all(s.status == "Solve_Succeeded" for s in mpc.controller.steps)
+    assert len(mpc.controller.steps) == 200
+    e_mpc = run.trajectory.final("energy.pump_shaft")
+    assert e_mpc >= opt.final("energy.pump_shaft") * (1 - 5e-3)
+    lower, upper = velocity_band(work_cycle(), opt.t, DEFAULT_BAND, SwingParameters().inertia,
+                                 pid, pid_held, margin=WIDENING_MARGIN * DEFAULT_BAND)
+    w = run.trajectory["inertia.w"]
+    assert np.all(w[1:] >= lower[1:] - RPM) and np.all(w[1:] <= upper[1:] + RPM)
+    assert np.all(mpc.controller.solve_times() > 0)
