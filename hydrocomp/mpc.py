@@ -62,7 +62,8 @@ class ModelPredictiveController:
         controls, objective, constraints, inputs, parameters, degree: as for
             `OptimalControlProblem`, over the horizon; bounds, references and inputs given
             as callables or `TimeTable`s of absolute time follow the moving horizon.
-        solver_options: IPOPT and nlpsol options.
+        solver_options: IPOPT and nlpsol options (default ``max_iter`` 200: a sample has
+            a deadline, and a step that fails applies IPOPT's best iterate).
     """
 
     def __init__(self, model: Model, dt: float, horizon: int, *,
@@ -81,7 +82,8 @@ class ModelPredictiveController:
         self.problem = OptimalControlProblem(
             model, np.arange(horizon + 1) * self.dt, controls=controls, objective=objective,
             constraints=constraints, inputs=inputs, parameters=parameters, degree=degree,
-            initial=initial, solver_options={"print_level": 0, **dict(solver_options or {})})
+            initial=initial, solver_options={"print_level": 0, "max_iter": 200,
+                                             **dict(solver_options or {})})
         self.steps: list[MpcStep] = []
         self.last: OptimalControlResult | None = None
 
