@@ -385,6 +385,7 @@ class OptimalControlProblem:
         self.solver_options = dict(solver_options or {})
 
         self.inputs = dict(inputs or {})
+        self.constraints = list(constraints)
         self._setup_controls(controls)
         self._setup_signals(self.inputs)
         self._setup_states()
@@ -392,7 +393,6 @@ class OptimalControlProblem:
             else [objective]
         if not self.objective_terms:
             raise ValueError("optimal_control: the objective has no terms")
-        self.constraints = list(constraints)
         self._setup_expressions()
         # Parameters are NLP parameters: a re-solve with other values (a continuation in a
         # smoothing width, a sweep) reuses the transcription and the solver.
@@ -498,6 +498,17 @@ class OptimalControlProblem:
     def _setup_states(self) -> None:
         model = self.model
         rhs = ca.vertcat(model.ode, model.alg)
+        # A state bounded along the path is collocated even if nothing depends on it: as a
+        # quadrature its value at a grid point is a sum over all earlier intervals, and its
+        # constraint rows would fill the Jacobian's lower triangle (N^2 entries).
+        path = []
+        for c in self.constraints:
+            if isinstance(c, Path):
+                try:
+                    path.append(model.expression(c.name))
+                except KeyError:
+                    pass  # reported with the constraint's name in _setup_expressions
+        rhs = ca.vertcat(rhs, *path)
         used = set(ca.jacobian_sparsity(rhs, model.x).get_triplet()[1]) if model.nx else set()
         self.dyn = [k for k in range(model.nx) if k in used]
         self.quad = [k for k in range(model.nx) if k not in used]

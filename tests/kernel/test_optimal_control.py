@@ -277,3 +277,20 @@ def test_continuation_skips_a_failed_intermediate_step():
     statuses = [step["status"] for step in res.stats["continuation"]]
     assert statuses[0] == "Infeasible_Problem_Detected" and res.success
     assert res.objective == pytest.approx(q_max * charging_time(q_max, p_target), rel=1e-6)
+
+
+def test_a_state_bounded_along_the_path_is_collocated_and_the_jacobian_stays_sparse():
+    # x is a quadrature (nothing depends on it) unless a Path bounds it; then it is
+    # collocated, and the constraint Jacobian grows linearly with the grid, not as N^2.
+    model = double_integrator()
+
+    def jacobian_entries(n: int) -> tuple[int, int]:
+        problem = OptimalControlProblem(
+            model, np.linspace(0, 1, n + 1), controls=["mass.u"],
+            objective=Integral("mass.effort"), constraints=[Path("mass.x", upper=0.5)])
+        nlp = problem.nlp
+        return problem.nd, ca.jacobian_sparsity(nlp["g"], nlp["x"]).nnz()
+
+    (nd, coarse), (_, fine) = jacobian_entries(40), jacobian_entries(80)
+    assert nd == 2
+    assert fine / coarse == pytest.approx(2.0, rel=0.05)
