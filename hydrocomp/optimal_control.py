@@ -503,11 +503,9 @@ class OptimalControlProblem:
         # constraint rows would fill the Jacobian's lower triangle (N^2 entries).
         path = []
         for c in self.constraints:
-            if isinstance(c, Path):
-                try:
-                    path.append(model.expression(c.name))
-                except KeyError:
-                    pass  # reported with the constraint's name in _setup_expressions
+            # An unknown name is reported with the constraint in _setup_expressions.
+            if isinstance(c, Path) and c.name in model.observable_names:
+                path.append(model.expression(c.name))
         rhs = ca.vertcat(rhs, *path)
         used = set(ca.jacobian_sparsity(rhs, model.x).get_triplet()[1]) if model.nx else set()
         self.dyn = [k for k in range(model.nx) if k in used]
