@@ -316,19 +316,26 @@ def summarize(control: str, motor: str, opt: OptimalControlResult, pid: Simulati
     }
 
 
+def _band_excess(v: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[float, int]:
+    """Largest distance [rad/s or rad] of `v` outside [lower, upper] at the points after
+    the first (0 inside), and the index where it is largest."""
+    if v.size < 2:
+        return 0.0, 0
+    outside = np.maximum(lower[1:] - v[1:], v[1:] - upper[1:])
+    k = int(np.argmax(outside))
+    return float(max(outside[k], 0.0)), k + 1
+
+
 def summarize_replay(opt: OptimalControlResult, again: SimulationResult, lower: np.ndarray,
                      upper: np.ndarray, name: str) -> dict[str, Any]:
     """The optimum's controls integrated by SUNDIALS (`OptimalControlProblem.replay`)
     beside the transcription: E_in, and how far the tracked variable leaves the band
     [rad/s or rad] at the grid points after the first."""
-    v = again[name][1:]
-    outside = np.maximum(lower[1:] - v, v - upper[1:])
-    k = int(np.argmax(outside))
+    excess, k = _band_excess(again[name], lower, upper)
     e_in = again.final("energy.pump_shaft")
     return {"E_in_J": e_in,
             "E_in_relative_difference": e_in / opt.final("energy.pump_shaft") - 1,
-            "max_band_excess": float(max(outside[k], 0.0)),
-            "max_band_excess_time_s": float(again.t[k + 1])}
+            "max_band_excess": excess, "max_band_excess_time_s": float(again.t[k])}
 
 
 def summarize_mpc(mpc: CycleMpc) -> dict[str, Any]:
@@ -338,12 +345,12 @@ def summarize_mpc(mpc: CycleMpc) -> dict[str, Any]:
     name = "inertia.w" if "inertia.w" in mpc.controller.problem.path_labels \
         else "swing_angle.angle"
     grid = mpc.controller.dt * np.arange(lower.size)
-    v = traj[name]
-    outside = np.maximum(np.interp(traj.t, grid, lower) - v, v - np.interp(traj.t, grid, upper))
+    excess, _ = _band_excess(traj[name], np.interp(traj.t, grid, lower),
+                             np.interp(traj.t, grid, upper))
     return {**_energies(traj.final), "completed": run.completed, "error": run.error,
             "horizon_intervals": mpc.controller.horizon,
             "samples": run.stats["samples"],
-            "max_band_excess": float(max(np.max(outside[1:], initial=0.0), 0.0)),
+            "max_band_excess": excess,
             "failed_steps": sum(s.status != "Solve_Succeeded" for s in run.steps),
             "solve_time_mean_s": run.stats["solve_time_mean_s"],
             "solve_time_max_s": run.stats["solve_time_max_s"],
