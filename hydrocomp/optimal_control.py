@@ -241,12 +241,13 @@ def replay(model: Model, t_grid: Sequence[float], controls: Mapping[str, np.ndar
            interpolation: str = "constant", inputs: Mapping[str, Signal] | None = None,
            initial: Mapping[str, float] | None = None,
            parameters: Mapping[str, float] | None = None, rtol: float = 1e-8,
-           atol: float = 1e-8) -> SimulationResult:
+           atol: float = 1e-8, t_out: Sequence[float] | None = None) -> SimulationResult:
     """The model simulated by SUNDIALS (not by the transcription) with control values on
     the grid: held over each interval (N values per control) or linear between the grid
-    points (N + 1 values). Output at the grid points. A trajectory that a transcribed
-    problem can represent exactly, up to its discretization error: the feasible point a
-    bound is compared with.
+    points (N + 1 values). Output at the grid points (or at the times `t_out` [s], from
+    the grid's first). A
+    trajectory that a transcribed problem can represent exactly, up to its discretization
+    error: the feasible point a bound is compared with.
 
     Raises:
         ValueError: a control's value count does not fit the grid and interpolation.
@@ -265,7 +266,12 @@ def replay(model: Model, t_grid: Sequence[float], controls: Mapping[str, np.ndar
                              f"{grid.size} points ({interpolation}), got {values.size}")
         tables[name] = TimeTable(grid, values, "linear") if interpolation == "linear" \
             else TimeTable(grid[:-1], values, "hold")
-    return simulate(model, t=grid, inputs=tables, initial=initial, parameters=parameters,
+    out = grid if t_out is None else np.asarray(t_out, dtype=float).ravel()
+    if out[0] != grid[0] or out[-1] > grid[-1]:
+        # The simulation starts at the first output time, with the initial state.
+        raise ValueError(f"replay: t_out must start at the grid's first time {grid[0]:g} s "
+                         f"and end within it ({grid[-1]:g} s), got [{out[0]:g}, {out[-1]:g}]")
+    return simulate(model, t=out, inputs=tables, initial=initial, parameters=parameters,
                     rtol=rtol, atol=atol)
 
 

@@ -82,6 +82,23 @@ WIDENING_MARGIN = 0.02
 #: step that fails (the rounder valve brakes less, so a tight coast-down band can be out of
 #: its reach) is skipped.
 MAKEUP_CONTINUATION = (1.0e5,)
+#: Grid [s] on which the PID's controls are held to widen the band (`_setup`): the band is
+#: the same on every control grid that divides it.
+BAND_GRID = 0.1
+#: The first control interval is halved this many times towards t = 0 (points at dt/16,
+#: dt/8, dt/4, dt/2). The circuit starts from the study's initial line pressure (10 MPa,
+#: `initial_conditions`) and the swash commanded full: the line pressure reaches the relief
+#: setting within milliseconds, a transient that one Radau interval of 0.1 s cannot
+#: resolve. Measured against the SUNDIALS replay of the same controls (README): without
+#: the grading the first interval's collocated speed is 5.5 rpm ahead of the circuit's, the
+#: optimizer uses that error, and halving the grid moves E_in by 9 %.
+FIRST_INTERVAL_SPLITS = 4
+#: How far (a fraction of the band or angle tolerance) the SUNDIALS replay of an optimum
+#: may leave the band before the CLI warns that the transcription's error was used.
+REPLAY_TOLERANCE = 1.5 * WIDENING_MARGIN
+#: Band samples per `BAND_GRID` interval (every 5 ms), so that the band is exact at the
+#: points of grids 2, 4, 5, 10 and 20 times finer.
+BAND_SAMPLING = 20
 
 
 def open_loop_model(motor: str, cycle: WorkCycle, params: SwingParameters | None = None
@@ -151,11 +168,15 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
                 pid: SimulationResult | None = None, margin: float = WIDENING_MARGIN,
                 params: SwingParameters | None = None,
                 continuation: Sequence[float] = MAKEUP_CONTINUATION,
-                start: OptimalControlResult | None = None) -> CycleBound:
+                start: OptimalControlResult | None = None,
+                band_dt: float = BAND_GRID,
+                first_interval_splits: int = FIRST_INTERVAL_SPLITS) -> CycleBound:
     """The least-E_in trajectory of one case on a `dt` [s] grid over the cycle (or its first
-    `t_end` seconds), started from the PID's controls held on the grid. Where the PID (or
-    its held replay) leaves the tracking band, the band is widened to contain it with
-    `margin` (a fraction of the band or angle tolerance) to spare. `continuation` lists
+    `t_end` seconds), started from the PID's controls held on the `band_dt` [s] grid
+    (which `dt` must divide). Where the PID (or its held replay) leaves the tracking band,
+    the band is widened to contain it with `margin` (a fraction of the band or angle
+    tolerance) to spare; the band does not depend on `dt`. The first interval is graded
+    (`FIRST_INTERVAL_SPLITS`). `continuation` lists
     make-up valve opening widths [Pa] solved first (see `MAKEUP_CONTINUATION`); the
     result is always the circuit's own. `start` (an earlier optimum, e.g. on a coarser
     grid) replaces the PID's held controls as the start point."""
@@ -169,8 +190,12 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
         raise ValueError(f"optimal cycle: dt = {dt} s does not divide the horizon "
                          f"{horizon} s")
     grid = np.linspace(0.0, horizon, n + 1)
+    if first_interval_splits:
+        grid = np.concatenate(
+            [[0.0], dt * 0.5 ** np.arange(first_interval_splits, 0, -1), grid[1:]])
     params = case.params
-    setup = _setup(control, motor, cycle, params, grid, pid, band, angle_tolerance, margin)
+    setup = _setup(control, motor, cycle, params, horizon, dt, pid, band, angle_tolerance,
+                   margin, band_dt)
     initial = initial_conditions(params)
     options = {"expand": True, **(solver_options or {})}
     problem = OptimalControlProblem(
@@ -194,10 +219,26 @@ class _Setup(NamedTuple):
 
 
 def _setup(control: str, motor: str, cycle: WorkCycle, params: SwingParameters,
-           grid: np.ndarray, pid: SimulationResult, band: float, angle_tolerance: float,
-           margin: float) -> _Setup:
-    """The open-loop circuit, its controls, the PID's controls held on `grid` and replayed
-    on it, and the tracking band on `grid` widened to contain both PID trajectories."""
+           horizon: float, dt: float, pid: SimulationResult, band: float,
+           angle_tolerance: float, margin: float, band_dt: float) -> _Setup:
+    """The open-loop circuit, its controls, the PID's controls held on the `band_dt` grid
+    and replayed on it, and the tracking band widened to contain both PID trajectories.
+
+    The band is a function of time only (sampled every `band_dt` / `BAND_SAMPLING`
+    seconds), not of the control grid `dt`: on every grid that refines the `band_dt` one
+    the problem is the same and the held replay is one of its feasible points, so halving
+    the grid measures the transcription, not a change of band."""
+    n_band = int(round(horizon / band_dt))
+    steps = band_dt / dt
+    if n_band < 1 or abs(n_band * band_dt - horizon) > 1e-9 * horizon:
+        raise ValueError(f"optimal cycle: the band grid {band_dt} s does not divide the "
+                         f"horizon {horizon} s")
+    if abs(steps - round(steps)) > 1e-9 * steps or round(steps) < 1:
+        raise ValueError(f"optimal cycle: the control grid dt = {dt} s does not divide the "
+                         f"band grid {band_dt} s (the PID's controls held on it must be a "
+                         f"feasible point of the problem); pass band_dt = {dt}")
+    band_grid = np.linspace(0.0, horizon, n_band + 1)
+    sampling = np.linspace(0.0, horizon, n_band * BAND_SAMPLING + 1)
     model = open_loop_model(motor, cycle, params)
     controls = [Control("pump.swash_fraction", 0.0, 1.0)]
     if motor == "variable":
@@ -205,22 +246,30 @@ def _setup(control: str, motor: str, cycle: WorkCycle, params: SwingParameters,
     # The PID's controls held over each interval: a trajectory of the open-loop circuit
     # that the transcription represents (the continuous PID's is not one, it moves within
     # an interval), so widening the band around it keeps the problem feasible.
-    held = control_nodes(pid, [c.name for c in controls], grid)
+    held = control_nodes(pid, [c.name for c in controls], band_grid)
     for c in controls:
         held[c.name] = np.clip(held[c.name], c.lower, c.upper)
-    pid_held = replay(model, grid, held, initial=initial_conditions(params))
+    pid_held = replay(model, band_grid, held, initial=initial_conditions(params),
+                      t_out=sampling)
     if control == "velocity":
-        lower, upper = velocity_band(cycle, grid, band, params.inertia, pid, pid_held,
+        lower, upper = velocity_band(cycle, sampling, band, params.inertia, pid, pid_held,
                                      margin=margin * band)
         name = "inertia.w"
     elif control == "position":
-        lower, upper = angle_band(cycle, grid, angle_tolerance, pid, pid_held,
+        lower, upper = angle_band(cycle, sampling, angle_tolerance, pid, pid_held,
                                   gear_ratio=params.gear_ratio,
                                   margin=margin * angle_tolerance)
         name = "swing_angle.angle"
     else:
         raise ValueError(f"control must be 'velocity' or 'position', got {control!r}")
-    return _Setup(model, controls, pid_held, PathConstraint(name, lower=lower, upper=upper))
+    return _Setup(model, controls, pid_held,
+                  PathConstraint(name, lower=TimeTable(sampling, lower),
+                                 upper=TimeTable(sampling, upper)))
+
+
+def band_on(constraint: PathConstraint, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A tracking band's lower and upper edges at the times `t` [s]."""
+    return np.asarray(constraint.lower(t)), np.asarray(constraint.upper(t))
 
 
 class CycleMpc(NamedTuple):
@@ -250,17 +299,15 @@ def run_mpc(control: str = "velocity", motor: str = "fixed", *, t_end: float = 2
         _, pid = run_case(SwingCase(control, motor, cycle=cycle, params=params))
     n = int(round((min(t_end + horizon * dt, cycle.duration)) / dt))
     grid = np.linspace(0.0, n * dt, n + 1)
-    setup = _setup(control, motor, cycle, params, grid, pid, band, angle_tolerance, margin)
-    c = setup.constraint
-    constraint = PathConstraint(c.name, lower=TimeTable(grid, c.lower),
-                                upper=TimeTable(grid, c.upper))
+    setup = _setup(control, motor, cycle, params, n * dt, dt, pid, band, angle_tolerance,
+                   margin, dt)
     model = setup.model
     controller = ModelPredictiveController(
         model, dt, horizon, controls=setup.controls, objective=Final("energy.pump_shaft"),
-        constraints=[constraint], degree=degree, initial=initial_conditions(params),
+        constraints=[setup.constraint], degree=degree, initial=initial_conditions(params),
         solver_options={"expand": True})
     run = closed_loop(model, controller, t_end, initial=initial_conditions(params))
-    return CycleMpc(run, controller, pid, (np.asarray(c.lower), np.asarray(c.upper)))
+    return CycleMpc(run, controller, pid, band_on(setup.constraint, grid))
 
 
 def _energies(get) -> dict[str, float]:
@@ -327,12 +374,20 @@ def _band_excess(v: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[f
 
 
 def summarize_replay(opt: OptimalControlResult, again: SimulationResult, lower: np.ndarray,
-                     upper: np.ndarray, name: str) -> dict[str, Any]:
+                     upper: np.ndarray, name: str, tolerance: float | None = None
+                     ) -> dict[str, Any]:
     """The optimum's controls integrated by SUNDIALS (`OptimalControlProblem.replay`)
     beside the transcription: E_in, and how far the tracked variable leaves the band
-    [rad/s or rad] at the grid points after the first."""
+    [rad/s or rad] at the grid points after the first. Warns when that exceeds
+    `tolerance`: the optimizer then used the transcription's error on this grid, and its
+    E_in is not the circuit's bound."""
     excess, k = _band_excess(again[name], lower, upper)
     e_in = again.final("energy.pump_shaft")
+    if tolerance is not None and excess > tolerance:
+        warnings.warn(f"optimal cycle: the SUNDIALS replay of the optimal controls leaves the "
+                      f"band by {excess:.4g} (tolerance {tolerance:.4g}) at t = "
+                      f"{again.t[k]:g} s: the transcription is not accurate there; refine "
+                      f"the grid", stacklevel=2)
     return {"E_in_J": e_in,
             "E_in_relative_difference": e_in / opt.final("energy.pump_shaft") - 1,
             "max_band_excess": excess, "max_band_excess_time_s": float(again.t[k])}
@@ -446,8 +501,9 @@ def run(args: argparse.Namespace) -> int:
                         pid_held=bound.pid_held)
     band = bound.problem.constraints[0]
     summary["optimal"]["sundials_replay"] = summarize_replay(
-        opt, bound.problem.replay(opt.controls), np.asarray(band.lower),
-        np.asarray(band.upper), band.name)
+        opt, bound.problem.replay(opt.controls), *band_on(band, opt.t), band.name,
+        tolerance=REPLAY_TOLERANCE * (args.band_rpm * RPM if args.control == "velocity"
+                                      else DEFAULT_ANGLE_TOLERANCE))
     if args.mpc_horizon:
         mpc = run_mpc(args.control, args.motor, t_end=float(opt.t[-1]), dt=args.dt,
                       horizon=args.mpc_horizon, degree=args.degree, band=args.band_rpm * RPM,

@@ -17,6 +17,7 @@ from hydrocomp.optimal_control import (
     OptimalControlProblem,
     Path,
     optimal_control,
+    replay,
 )
 
 from .parts import Ground, LaminarRestriction, Volume
@@ -267,6 +268,22 @@ def test_replay_by_sundials_reproduces_the_collocated_optimum():
         problem.replay({"leak.K": np.zeros(problem.N)})
     with pytest.raises(ValueError, match="needs 51 values"):
         problem.replay({"pump.q": np.zeros(3)})
+
+
+def test_replay_reports_between_the_grid_points():
+    # A held force on the unit mass: within interval k, v(t) = v_k + u_k (t - t_k), so at
+    # the midpoints v is the grid value plus u_k h / 2.
+    grid = np.linspace(0.0, 1.0, 5)
+    u = np.array([1.0, -2.0, 0.5, 3.0])
+    mid = 0.5 * (grid[:-1] + grid[1:])
+    out = np.concatenate([[0.0], mid])
+    again = replay(double_integrator(), grid, {"mass.u": u}, t_out=out)
+    v_grid = np.concatenate([[0.0], np.cumsum(u * np.diff(grid))])
+    np.testing.assert_allclose(again.t, out)
+    np.testing.assert_allclose(again["mass.v"][1:], v_grid[:-1] + u * 0.125, atol=1e-7)
+    # The simulation starts at the first output time: one after the grid's is refused.
+    with pytest.raises(ValueError, match="t_out must start at the grid's first time"):
+        replay(double_integrator(), grid, {"mass.u": u}, t_out=mid)
 
 
 def test_continuation_skips_a_failed_intermediate_step():

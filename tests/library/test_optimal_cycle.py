@@ -13,7 +13,9 @@ from hydrocomp.cli import main
 from hydrocomp.library.excavator import ENERGY_TERMS, RPM, SwingParameters, work_cycle
 from hydrocomp.library.optimal_cycle import (
     DEFAULT_BAND,
+    REPLAY_TOLERANCE,
     WIDENING_MARGIN,
+    band_on,
     run_mpc,
     solve_cycle,
     summarize_replay,
@@ -47,10 +49,14 @@ def test_optimum_needs_no_more_input_energy_than_the_pid_on_the_same_band(window
     # the grid (the feasible point the solve starts from).
     assert opt.final("energy.pump_shaft") <= pid_held.final("energy.pump_shaft")
     assert opt.final("energy.pump_shaft") <= e_pid
-    # Inside the band at every grid point (IPOPT's tolerance, scaled by 100 rad/s).
-    lower, upper = velocity_band(work_cycle(), opt.t, DEFAULT_BAND, SwingParameters().inertia,
-                                 pid, pid_held, margin=WIDENING_MARGIN * DEFAULT_BAND)
+    # Inside the band at every grid point (IPOPT's tolerance, scaled by 100 rad/s), and the
+    # band contains the held replay with the margin to spare at every 5 ms sample.
+    lower, upper = band_on(problem.constraints[0], opt.t)
     w = opt["inertia.w"]
+    lo, hi = band_on(problem.constraints[0], pid_held.t)
+    spare = WIDENING_MARGIN * DEFAULT_BAND
+    assert np.all(pid_held["inertia.w"] >= lo + spare * (1 - 1e-9))
+    assert np.all(pid_held["inertia.w"] <= hi - spare * (1 - 1e-9))
     assert np.all(w[1:] >= lower[1:] - 1e-5) and np.all(w[1:] <= upper[1:] + 1e-5)
     assert np.all((opt.controls["pump.swash_fraction"] >= -1e-8)
                   & (opt.controls["pump.swash_fraction"] <= 1 + 1e-8))
@@ -66,23 +72,51 @@ def test_optimum_conserves_energy(window):
 def test_optimal_controls_replayed_by_sundials_give_the_same_energy_and_band(window):
     # A second route: the optimal controls, held over each interval, integrated by CVODES
     # at 1e-8 instead of collocated. What the transcription reports must be what the
-    # circuit does with those controls, to the accuracy the issue asks of the grid (0.5 %;
-    # measured 0.2 %: the pressure transients are faster than the 0.1 s intervals).
+    # circuit does with those controls (measured: E_in to 2e-5).
     opt, pid, pid_held, problem = window
     again = problem.replay(opt.controls)
     e_opt, e_again = opt.final("energy.pump_shaft"), again.final("energy.pump_shaft")
-    assert e_again == pytest.approx(e_opt, rel=5e-3)
-    lower, upper = velocity_band(work_cycle(), opt.t, DEFAULT_BAND, SwingParameters().inertia,
-                                 pid, pid_held, margin=WIDENING_MARGIN * DEFAULT_BAND)
+    assert e_again == pytest.approx(e_opt, rel=1e-3)
+    lower, upper = band_on(problem.constraints[0], opt.t)
     w = again["inertia.w"]
     excess = np.max(np.maximum(lower[1:] - w[1:], w[1:] - upper[1:]))
     # The collocated speed is in the band (the first test); SUNDIALS's, with the same
-    # controls, leaves it by the transcription's error: below a third of the band's
-    # half-width (measured 6 rpm, in the spin-up from rest, where the hose pressure
-    # settles within milliseconds of each 0.1 s interval).
-    assert excess < DEFAULT_BAND / 3
-    assert summarize_replay(opt, again, lower, upper, "inertia.w")["max_band_excess"] == \
-        pytest.approx(max(excess, 0.0))
+    # controls, leaves it by the transcription's error, within the band's margin
+    # (measured 0.6 rpm, where the swash drops from the relief-limited spin-up at 0.7 s).
+    assert excess < REPLAY_TOLERANCE * DEFAULT_BAND
+    report = summarize_replay(opt, again, lower, upper, "inertia.w",
+                              tolerance=REPLAY_TOLERANCE * DEFAULT_BAND)
+    assert report["max_band_excess"] == pytest.approx(max(excess, 0.0))
+
+
+def test_an_ungraded_first_interval_is_caught_by_the_replay(window):
+    # Without the graded first interval (FIRST_INTERVAL_SPLITS) one 0.1 s Radau interval
+    # spans the pressure's rise from 10 MPa to the relief setting within milliseconds; the
+    # optimum uses the transcription's error there (its collocated speed runs 5.5 rpm ahead
+    # of the circuit's), so its replay leaves the band and the report says so.
+    ungraded = solve_cycle("velocity", "fixed", t_end=20.0, pid=window.pid,
+                           first_interval_splits=0)
+    opt, problem = ungraded.optimal, ungraded.problem
+    again = problem.replay(opt.controls)
+    lower, upper = band_on(problem.constraints[0], opt.t)
+    with pytest.warns(UserWarning, match="leaves the band by"):
+        report = summarize_replay(opt, again, lower, upper, "inertia.w",
+                                  tolerance=REPLAY_TOLERANCE * DEFAULT_BAND)
+    assert report["max_band_excess"] > 5 * RPM
+    # ... and it claims less input energy than the graded optimum of the same band.
+    assert opt.final("energy.pump_shaft") < window.optimal.final("energy.pump_shaft")
+
+
+def test_grid_refinement_moves_the_optimum_by_less_than_half_a_percent(window):
+    # The band is a function of time only, so the 0.05 s grid (nested in the 0.1 s one)
+    # has every 0.1 s trajectory among its feasible points (measured change: 1.2e-5).
+    fine = solve_cycle("velocity", "fixed", t_end=20.0, dt=0.05, pid=window.pid,
+                       start=window.optimal, continuation=())
+    assert fine.optimal.success
+    assert fine.optimal.stats["n_intervals"] == 2 * 200 + 4
+    change = fine.optimal.final("energy.pump_shaft") / window.optimal.final(
+        "energy.pump_shaft") - 1
+    assert math.fabs(change) < 5e-3
 
 
 def test_band_upper_edge_follows_the_coast_down():
@@ -106,7 +140,7 @@ def test_cli_writes_summary_and_trajectories(tmp_path):
     assert summary["mpc"]["samples"] == 30 and summary["mpc"]["completed"]
     assert summary["mpc"]["E_in_J"] >= summary["optimal"]["E_in_J"] * (1 - 5e-3)
     assert summary["mpc"]["solve_time_mean_s"] > 0
-    assert summary["solver"]["n_intervals"] == 30
+    assert summary["solver"]["n_intervals"] == 30 + 4  # the graded first interval
     header = (out / "trajectories.csv").read_text().splitlines()[0]
     assert "optimal.motor.swash_fraction" in header
     assert (out / "optimal_velocity_variable.png").exists()
@@ -133,12 +167,14 @@ def test_whole_cycle_solve_converges():
     assert solve_cycle("velocity", "fixed").optimal.success
 
 
-@pytest.mark.manual
-@pytest.mark.xfail(strict=True, reason="the band is widened around the PID's controls held "
-                   "on each grid, so halving the grid changes the problem (README: 4.2 %)")
-def test_grid_refinement_moves_the_optimum_by_less_than_half_a_percent():
+@pytest.mark.slow
+def test_grid_refinement_over_the_first_40_seconds():
+    # The first 40 s hold the dig at 500 rpm, the ramp to 1800 rpm and its coast-down
+    # (measured: 985.33 / 985.23 kJ on 0.1 / 0.05 s, a change of 1.0e-4).
     coarse = solve_cycle("velocity", "fixed", t_end=40.0, dt=0.1)
-    fine = solve_cycle("velocity", "fixed", t_end=40.0, dt=0.05, pid=coarse.pid)
+    fine = solve_cycle("velocity", "fixed", t_end=40.0, dt=0.05, pid=coarse.pid,
+                       start=coarse.optimal, continuation=())
+    assert coarse.optimal.success and fine.optimal.success
     change = fine.optimal.final("energy.pump_shaft") / coarse.optimal.final(
         "energy.pump_shaft") - 1
     assert math.fabs(change) < 5e-3
@@ -148,7 +184,7 @@ def test_mpc_tracks_the_band_and_needs_at_least_the_bound(window):
     # Receding horizon of 2 s on the same band, the circuit integrated by SUNDIALS between
     # samples: a feasible trajectory of the same problem, so the whole-window optimum is a
     # lower bound on its E_in (to the transcription's accuracy, 0.5 % as above).
-    opt, pid, pid_held, _ = window
+    opt, pid, pid_held, problem = window
     mpc = run_mpc("velocity", "fixed", t_end=20.0, horizon=20, pid=pid)
     run = mpc.run
     assert run.completed
@@ -156,8 +192,7 @@ def test_mpc_tracks_the_band_and_needs_at_least_the_bound(window):
     assert len(mpc.controller.steps) == 200
     e_mpc = run.trajectory.final("energy.pump_shaft")
     assert e_mpc >= opt.final("energy.pump_shaft") * (1 - 5e-3)
-    lower, upper = velocity_band(work_cycle(), opt.t, DEFAULT_BAND, SwingParameters().inertia,
-                                 pid, pid_held, margin=WIDENING_MARGIN * DEFAULT_BAND)
+    lower, upper = band_on(problem.constraints[0], run.trajectory.t)
     w = run.trajectory["inertia.w"]
     assert np.all(w[1:] >= lower[1:] - RPM) and np.all(w[1:] <= upper[1:] + RPM)
     assert np.all(mpc.controller.solve_times() > 0)
