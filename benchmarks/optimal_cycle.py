@@ -2,7 +2,7 @@
 the same problem.
 
     python benchmarks/optimal_cycle.py [--t-end 5] [--dt 0.1] [--motor fixed]
-        [--whole-cycle]
+        [--whole-cycle] [--windows 20]
 
 Both transcriptions of `hydrocomp.library.optimal_cycle.solve_cycle` (velocity control,
 tracking band widened to contain the PID trajectory, started from the PID's controls held
@@ -11,7 +11,9 @@ and single shooting (CVODES over each interval, the controls the only NLP variab
 limited-memory Hessian, no continuation: the integrator resolves the valve). Prints per
 method the grid size, the NLP size, IPOPT's iterations and status, the wall time and the
 optimal E_in, and the time ratio measured in the same run. ``--whole-cycle`` adds the
-collocation solve of the whole 160 s cycle (target: under 2 minutes on a 0.1 s grid). No
+collocation solve of the whole 160 s cycle (target: under 2 minutes on a 0.1 s grid).
+``--windows W`` adds the cycle cut into windows of W seconds, each solved alone from the
+held PID's state (`solve_windows`): where in the cycle IPOPT needs its iterations. No
 assertion: a measurement.
 """
 
@@ -25,7 +27,11 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hydrocomp.library.excavator import SwingCase  # noqa: E402
-from hydrocomp.library.optimal_cycle import MAKEUP_CONTINUATION, solve_cycle  # noqa: E402
+from hydrocomp.library.optimal_cycle import (  # noqa: E402
+    MAKEUP_CONTINUATION,
+    solve_cycle,
+    solve_windows,
+)
 from hydrocomp.library.swing_study import run_case  # noqa: E402
 
 
@@ -48,8 +54,20 @@ def main() -> None:
     parser.add_argument("--dt", type=float, default=0.1)
     parser.add_argument("--motor", choices=["fixed", "variable"], default="fixed")
     parser.add_argument("--whole-cycle", action="store_true")
+    parser.add_argument("--windows", type=float, default=0.0,
+                        help="also solve the cycle in independent windows of this width [s]")
     args = parser.parse_args()
     _, pid = run_case(SwingCase("velocity", args.motor))
+    if args.windows:
+        print(f"{'window [s]':>12}{'iter':>6}{'time [s]':>10}{'E_in [kJ]':>11}"
+              f"{'held PID [kJ]':>15}  status")
+        for w in solve_windows("velocity", args.motor, width=args.windows, dt=args.dt,
+                               pid=pid):
+            opt = w.optimal
+            spent = opt.final("energy.pump_shaft") - opt["energy.pump_shaft"][0]
+            print(f"{w.t_start:>5.0f}-{w.t_start + args.windows:<6.0f}"
+                  f"{opt.stats['iterations']:>6}{opt.stats['solve_time_s']:>10.1f}"
+                  f"{spent / 1e3:>11.1f}{w.pid_held_energy / 1e3:>15.1f}  {opt.status}")
     rows = [measure("collocation", args.motor, args.t_end, args.dt, pid),
             measure("single_shooting", args.motor, args.t_end, args.dt, pid)]
     if args.whole_cycle:

@@ -272,6 +272,53 @@ def band_on(constraint: PathConstraint, t: np.ndarray) -> tuple[np.ndarray, np.n
     return np.asarray(constraint.lower(t)), np.asarray(constraint.upper(t))
 
 
+class Window(NamedTuple):
+    """One window of `solve_windows`: its start [s], the optimum over it, and the held
+    PID's E_in over the same window [J] (the feasible value it must not exceed)."""
+
+    t_start: float
+    optimal: OptimalControlResult
+    pid_held_energy: float
+
+
+def solve_windows(control: str = "velocity", motor: str = "fixed", *, width: float = 20.0,
+                  dt: float = 0.1, degree: int = 3, band: float = DEFAULT_BAND,
+                  angle_tolerance: float = DEFAULT_ANGLE_TOLERANCE,
+                  cycle: WorkCycle | None = None, params: SwingParameters | None = None,
+                  pid: SimulationResult | None = None, margin: float = WIDENING_MARGIN,
+                  solver_options: dict[str, Any] | None = None) -> list[Window]:
+    """The cycle cut into windows of `width` [s], each solved alone on the whole cycle's
+    band from the held PID's state at its start (one problem, `shift`ed): where in the
+    cycle the least-E_in problem is hard for IPOPT, and how much each phase saves. The
+    windows are not chained, so their E_in do not add up to the cycle's bound."""
+    cycle = cycle or work_cycle()
+    params = params or SwingParameters()
+    if pid is None:
+        _, pid = run_case(SwingCase(control, motor, cycle=cycle, params=params))
+    n = int(round(width / dt))
+    count = int(math.floor(cycle.duration / width + 1e-9))
+    if n < 1 or count < 1:
+        raise ValueError(f"solve_windows: width {width} s must hold a grid interval "
+                         f"({dt} s) and fit in the cycle ({cycle.duration} s)")
+    setup = _setup(control, motor, cycle, params, cycle.duration, dt, pid, band,
+                   angle_tolerance, margin, BAND_GRID)
+    held = setup.pid_held
+    problem = OptimalControlProblem(
+        setup.model, np.linspace(0.0, n * dt, n + 1), controls=setup.controls,
+        objective=Final("energy.pump_shaft"), constraints=[setup.constraint],
+        initial=initial_conditions(params), degree=degree, warm_start=held,
+        solver_options={"expand": True, **(solver_options or {})})
+    windows = []
+    for k in range(count):
+        t0 = k * width
+        states = {name: float(np.interp(t0, held.t, held[name]))
+                  for name in setup.model.state_names}
+        problem.shift(t0, states)
+        energy = np.interp([t0, t0 + width], held.t, held["energy.pump_shaft"])
+        windows.append(Window(t0, problem.solve(), float(energy[1] - energy[0])))
+    return windows
+
+
 class CycleMpc(NamedTuple):
     """`run_mpc`'s answer: the closed loop, the controller, the PID + table simulation and
     the band the controller kept to."""
@@ -483,6 +530,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="half-width of the speed tracking band [rpm]")
     parser.add_argument("--t-end", type=float, default=None,
                         help="optimize only the first T seconds of the cycle")
+    parser.add_argument("--continuation", action=argparse.BooleanOptionalAction,
+                        default=True,
+                        help="solve through the rounder make-up valve first "
+                             "(MAKEUP_CONTINUATION); --no-continuation solves the circuit "
+                             "directly from the held PID")
     parser.add_argument("--mpc-horizon", type=int, default=0,
                         help="also run model-predictive control with this many intervals "
                              "of prediction on the same band (0: not run)")
@@ -492,7 +544,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     try:
         bound = solve_cycle(args.control, args.motor, dt=args.dt, degree=args.degree,
-                            band=args.band_rpm * RPM, t_end=args.t_end)
+                            band=args.band_rpm * RPM, t_end=args.t_end,
+                            continuation=MAKEUP_CONTINUATION if args.continuation else ())
     except OptimalControlError as err:
         print(err)
         return 1

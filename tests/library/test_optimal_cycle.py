@@ -3,6 +3,7 @@ same tracking band (`hydrocomp.library.optimal_cycle`)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -18,6 +19,7 @@ from hydrocomp.library.optimal_cycle import (
     band_on,
     run_mpc,
     solve_cycle,
+    solve_windows,
     summarize_replay,
     velocity_band,
 )
@@ -146,6 +148,16 @@ def test_cli_writes_summary_and_trajectories(tmp_path):
     assert (out / "optimal_velocity_variable.png").exists()
 
 
+def test_cli_solves_directly_without_the_continuation(tmp_path):
+    out = tmp_path / "direct"
+    code = main(["optimal-cycle", "--control", "position", "--motor", "fixed", "--t-end", "2",
+                 "--no-continuation", "--out", str(out)])
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 0 and summary["success"]
+    assert "continuation" not in summary["solver"]
+    assert summary["optimal"]["E_in_J"] <= summary["pid"]["E_in_J"]
+
+
 @pytest.mark.manual
 def test_whole_cycle_bound_is_below_the_pid():
     # The reported trajectory (IPOPT's least-violating iterate: the whole-cycle solve does
@@ -165,6 +177,24 @@ def test_whole_cycle_bound_is_below_the_pid():
                    "not a converged optimum (README)")
 def test_whole_cycle_solve_converges():
     assert solve_cycle("velocity", "fixed").optimal.success
+
+
+def test_windows_are_the_cycle_problem_shifted(window):
+    # The first 4 s cut into two 2 s windows: the first is the problem solve_cycle builds
+    # for t_end = 2 s (ungraded, no continuation), the second starts from the held PID's
+    # state at 2 s; each needs no more than the held PID over the same window.
+    cycle = dataclasses.replace(work_cycle(), duration=4.0)
+    windows = solve_windows("velocity", "fixed", width=2.0, cycle=cycle, pid=window.pid)
+    assert [w.t_start for w in windows] == [0.0, 2.0]
+    direct = solve_cycle("velocity", "fixed", t_end=2.0, pid=window.pid, continuation=(),
+                         first_interval_splits=0).optimal
+    first, second = (w.optimal for w in windows)
+    assert first.success and second.success
+    assert first.objective == pytest.approx(direct.objective, rel=1e-6)
+    assert second.t[0] == pytest.approx(2.0)
+    for w in windows:
+        spent = w.optimal.final("energy.pump_shaft") - w.optimal["energy.pump_shaft"][0]
+        assert spent <= w.pid_held_energy
 
 
 @pytest.mark.slow
