@@ -189,10 +189,7 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
     if n < 1 or abs(n * dt - horizon) > 1e-9 * horizon:
         raise ValueError(f"optimal cycle: dt = {dt} s does not divide the horizon "
                          f"{horizon} s")
-    grid = np.linspace(0.0, horizon, n + 1)
-    if first_interval_splits:
-        grid = np.concatenate(
-            [[0.0], dt * 0.5 ** np.arange(first_interval_splits, 0, -1), grid[1:]])
+    grid = _graded_grid(horizon, n, dt, first_interval_splits)
     params = case.params
     setup = _setup(control, motor, cycle, params, horizon, dt, pid, band, angle_tolerance,
                    margin, band_dt)
@@ -209,6 +206,15 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
     else:
         optimal = problem.solve()
     return CycleBound(optimal, pid, setup.pid_held, problem)
+
+
+def _graded_grid(horizon: float, n: int, dt: float, splits: int) -> np.ndarray:
+    """`n` intervals of `dt` [s] over `horizon`, the first halved `splits` times towards
+    its start (`FIRST_INTERVAL_SPLITS`)."""
+    grid = np.linspace(0.0, horizon, n + 1)
+    if not splits:
+        return grid
+    return np.concatenate([[0.0], dt * 0.5 ** np.arange(splits, 0, -1), grid[1:]])
 
 
 class _Setup(NamedTuple):
@@ -286,11 +292,13 @@ def solve_windows(control: str = "velocity", motor: str = "fixed", *, width: flo
                   angle_tolerance: float = DEFAULT_ANGLE_TOLERANCE,
                   cycle: WorkCycle | None = None, params: SwingParameters | None = None,
                   pid: SimulationResult | None = None, margin: float = WIDENING_MARGIN,
-                  solver_options: dict[str, Any] | None = None) -> list[Window]:
+                  solver_options: dict[str, Any] | None = None,
+                  first_interval_splits: int = FIRST_INTERVAL_SPLITS) -> list[Window]:
     """The cycle cut into windows of `width` [s], each solved alone on the whole cycle's
-    band from the held PID's state at its start (one problem, `shift`ed): where in the
-    cycle the least-E_in problem is hard for IPOPT, and how much each phase saves. The
-    windows are not chained, so their E_in do not add up to the cycle's bound."""
+    band from the held PID's state at its start (one problem, `shift`ed, its first
+    interval graded as `solve_cycle`'s): where in the cycle the least-E_in problem is hard
+    for IPOPT, and how much each phase saves. The windows are not chained, so their E_in
+    do not add up to the cycle's bound."""
     cycle = cycle or work_cycle()
     params = params or SwingParameters()
     if pid is None:
@@ -304,7 +312,8 @@ def solve_windows(control: str = "velocity", motor: str = "fixed", *, width: flo
                    angle_tolerance, margin, BAND_GRID)
     held = setup.pid_held
     problem = OptimalControlProblem(
-        setup.model, np.linspace(0.0, n * dt, n + 1), controls=setup.controls,
+        setup.model, _graded_grid(n * dt, n, dt, first_interval_splits),
+        controls=setup.controls,
         objective=Final("energy.pump_shaft"), constraints=[setup.constraint],
         initial=initial_conditions(params), degree=degree, warm_start=held,
         solver_options={"expand": True, **(solver_options or {})})

@@ -181,13 +181,13 @@ def test_whole_cycle_solve_converges():
 
 def test_windows_are_the_cycle_problem_shifted(window):
     # The first 4 s cut into two 2 s windows: the first is the problem solve_cycle builds
-    # for t_end = 2 s (ungraded, no continuation), the second starts from the held PID's
+    # for t_end = 2 s (without the continuation), the second starts from the held PID's
     # state at 2 s; each needs no more than the held PID over the same window.
     cycle = dataclasses.replace(work_cycle(), duration=4.0)
     windows = solve_windows("velocity", "fixed", width=2.0, cycle=cycle, pid=window.pid)
     assert [w.t_start for w in windows] == [0.0, 2.0]
-    direct = solve_cycle("velocity", "fixed", t_end=2.0, pid=window.pid, continuation=(),
-                         first_interval_splits=0).optimal
+    direct = solve_cycle("velocity", "fixed", t_end=2.0, pid=window.pid,
+                         continuation=()).optimal
     first, second = (w.optimal for w in windows)
     assert first.success and second.success
     assert first.objective == pytest.approx(direct.objective, rel=1e-6)
