@@ -14,6 +14,7 @@ from hydrocomp.cli import main
 from hydrocomp.library.excavator import ENERGY_TERMS, RPM, SwingParameters, work_cycle
 from hydrocomp.library.optimal_cycle import (
     DEFAULT_BAND,
+    MAKEUP_CONTINUATION,
     REPLAY_TOLERANCE,
     WIDENING_MARGIN,
     band_on,
@@ -160,23 +161,31 @@ def test_cli_solves_directly_without_the_continuation(tmp_path):
 
 @pytest.mark.manual
 def test_whole_cycle_bound_is_below_the_pid():
-    # The reported trajectory (IPOPT's least-violating iterate: the whole-cycle solve does
-    # not converge, see the README) needs less input energy than the PID's held replay on
-    # the same band, and is what the circuit does with its controls.
+    # The whole cycle (README: converged, 4326.6 kJ against the held PID's 4432.6 kJ): the
+    # optimum needs less input energy than the PID's held replay on the same band, and is
+    # what the circuit does with its controls.
     bound = solve_cycle("velocity", "fixed")
     opt = bound.optimal
+    assert opt.success
     assert opt.final("energy.pump_shaft") <= bound.pid_held.final("energy.pump_shaft")
     again = bound.problem.replay(opt.controls)
     assert again.final("energy.pump_shaft") == pytest.approx(opt.final("energy.pump_shaft"),
-                                                             rel=5e-3)
+                                                             rel=1e-3)
     assert abs(energy_balance_residual(opt)) < 1e-3
 
 
 @pytest.mark.manual
-@pytest.mark.xfail(strict=True, reason="the whole-cycle solve ends at IPOPT's best iterate, "
-                   "not a converged optimum (README)")
-def test_whole_cycle_solve_converges():
-    assert solve_cycle("velocity", "fixed").optimal.success
+@pytest.mark.parametrize("control, motor, continuation", [
+    ("position", "fixed", ()),
+    ("position", "variable", MAKEUP_CONTINUATION),
+    pytest.param("velocity", "variable", MAKEUP_CONTINUATION, marks=pytest.mark.xfail(
+        strict=True, reason="ends at IPOPT's iteration limit (README)")),
+])
+def test_whole_cycle_solve_converges(control, motor, continuation):
+    bound = solve_cycle(control, motor, continuation=continuation)
+    assert bound.optimal.success
+    assert bound.optimal.final("energy.pump_shaft") <= bound.pid_held.final(
+        "energy.pump_shaft")
 
 
 def test_windows_are_the_cycle_problem_shifted(window):
