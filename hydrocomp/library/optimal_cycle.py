@@ -373,6 +373,51 @@ def _energies(get) -> dict[str, float]:
             "losses_J": {k: get(f"energy.{k}") for k in ENERGY_TERMS if k.endswith("_loss")}}
 
 
+def cycle_phases(cycle: WorkCycle, t_end: float | None = None
+                 ) -> list[tuple[float, float, str]]:
+    """The cycle's phases up to `t_end` [s]: the spans between consecutive rows of its speed
+    and load tables, each labelled as a hold or a ramp with its speeds [rpm] and load
+    torque [N m]."""
+    end = cycle.duration if t_end is None else min(float(t_end), cycle.duration)
+    times = np.union1d(cycle.speed.times, cycle.load_torque.times)
+    times = np.union1d(times[(times > 0.0) & (times < end)], [0.0, end])
+    phases = []
+    for a, b in zip(times[:-1], times[1:]):
+        v0, v1 = (float(v) / RPM for v in cycle.speed(np.array([a, b])))
+        load = float(cycle.load_torque(0.5 * (a + b)))
+        kind = "hold" if abs(v1 - v0) < 1e-6 else ("ramp up" if v1 > v0 else "ramp down")
+        speeds = f"{v0:.0f} rpm" if kind == "hold" else f"{v0:.0f} -> {v1:.0f} rpm"
+        phases.append((float(a), float(b), f"{kind} {speeds}, {load:.0f} N m"))
+    return phases
+
+
+def motor_schedule_by_phase(cycle: WorkCycle, opt: OptimalControlResult,
+                            pid: SimulationResult) -> list[dict[str, Any]]:
+    """Per phase of the cycle (`cycle_phases`): the time-mean motor swash fraction of the
+    optimum (its per-interval controls) beside the look-up table's (the PID + table run),
+    and each one's input energy over the phase [J]: where the table's schedule departs
+    from the optimal displacement, and what the phase costs."""
+    name = "motor.swash_fraction"
+    t, u = opt.t, np.asarray(opt.controls[name])
+    mid, width = 0.5 * (t[1:] + t[:-1]), np.diff(t)
+    rows = []
+    for a, b, label in cycle_phases(cycle, float(t[-1])):
+        inside = (mid > a) & (mid < b)
+        # The PID + table run on a uniform 1 ms sampling of the phase.
+        sampled = np.interp(np.linspace(a, b, int(round((b - a) * 1000)) + 1), pid.t,
+                            pid[name])
+        e_opt = np.interp([a, b], t, opt["energy.pump_shaft"])
+        e_pid = np.interp([a, b], pid.t, pid["energy.pump_shaft"])
+        rows.append({
+            "start_s": a, "end_s": b, "phase": label,
+            "optimal_motor_fraction": float(np.sum(u[inside] * width[inside])
+                                            / np.sum(width[inside])),
+            "table_motor_fraction": float(np.mean(sampled)),
+            "optimal_E_in_J": float(e_opt[1] - e_opt[0]),
+            "pid_E_in_J": float(e_pid[1] - e_pid[0])})
+    return rows
+
+
 def summarize(control: str, motor: str, opt: OptimalControlResult, pid: SimulationResult,
               dt: float, degree: int, pid_held: SimulationResult | None = None
               ) -> dict[str, Any]:
@@ -561,6 +606,9 @@ def run(args: argparse.Namespace) -> int:
     opt, pid = bound.optimal, bound.pid
     summary = summarize(args.control, args.motor, opt, pid, args.dt, args.degree,
                         pid_held=bound.pid_held)
+    if args.motor == "variable":
+        summary["motor_displacement_by_phase"] = motor_schedule_by_phase(work_cycle(), opt,
+                                                                         pid)
     band = bound.problem.constraints[0]
     summary["optimal"]["sundials_replay"] = summarize_replay(
         opt, bound.problem.replay(opt.controls), *band_on(band, opt.t), band.name,

@@ -146,6 +146,14 @@ def test_cli_writes_summary_and_trajectories(tmp_path):
     assert summary["solver"]["n_intervals"] == 30 + 4  # the graded first interval
     header = (out / "trajectories.csv").read_text().splitlines()[0]
     assert "optimal.motor.swash_fraction" in header
+    # The first 3 s are one phase of the cycle (its table's first row): the phase's energies
+    # are the run's, and both motor fractions lie in the optimizer's range [0.05, 1].
+    (phase,) = summary["motor_displacement_by_phase"]
+    assert phase["phase"] == "hold 500 rpm, 200 N m"
+    assert phase["optimal_E_in_J"] == pytest.approx(summary["optimal"]["E_in_J"], rel=1e-9)
+    assert phase["pid_E_in_J"] == pytest.approx(summary["pid"]["E_in_J"], rel=1e-6)
+    for key in ("optimal_motor_fraction", "table_motor_fraction"):
+        assert 0.05 - 1e-9 <= phase[key] <= 1 + 1e-9
     assert (out / "optimal_velocity_variable.png").exists()
 
 
