@@ -64,10 +64,9 @@ def main() -> None:
         for w in solve_windows("velocity", args.motor, width=args.windows, dt=args.dt,
                                pid=pid):
             opt = w.optimal
-            spent = opt.final("energy.pump_shaft") - opt["energy.pump_shaft"][0]
             print(f"{w.t_start:>5.0f}-{w.t_start + args.windows:<6.0f}"
                   f"{opt.stats['iterations']:>6}{opt.stats['solve_time_s']:>10.1f}"
-                  f"{spent / 1e3:>11.1f}{w.pid_held_energy / 1e3:>15.1f}  {opt.status}")
+                  f"{w.energy / 1e3:>11.1f}{w.pid_held_energy / 1e3:>15.1f}  {opt.status}")
     rows = [measure("collocation", args.motor, args.t_end, args.dt, pid),
             measure("single_shooting", args.motor, args.t_end, args.dt, pid)]
     if args.whole_cycle:

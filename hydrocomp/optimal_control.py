@@ -245,9 +245,8 @@ def replay(model: Model, t_grid: Sequence[float], controls: Mapping[str, np.ndar
     """The model simulated by SUNDIALS (not by the transcription) with control values on
     the grid: held over each interval (N values per control) or linear between the grid
     points (N + 1 values). Output at the grid points (or at the times `t_out` [s], from
-    the grid's first). A
-    trajectory that a transcribed problem can represent exactly, up to its discretization
-    error: the feasible point a bound is compared with.
+    the grid's first). A trajectory that a transcribed problem can represent exactly, up to
+    its discretization error: the feasible point a bound is compared with.
 
     Raises:
         ValueError: a control's value count does not fit the grid and interpolation.

@@ -131,10 +131,12 @@ def velocity_band(cycle: WorkCycle, grid: np.ndarray, band: float, inertia: floa
     desired = cycle.speed(grid)
     load = cycle.load_torque(grid)
     lower = desired - band
-    upper = desired + band
-    for k in range(1, grid.size):
-        coast = upper[k - 1] - (grid[k] - grid[k - 1]) * max(load[k - 1], 0.0) / inertia
-        upper[k] = max(upper[k], coast)
+    # upper_k = max(desired_k + band, upper_{k-1} - drop_k), with drop_k the speed the
+    # load takes off over (t_{k-1}, t_k]: with the cumulative drop c, upper + c is the
+    # running maximum of desired + band + c.
+    drop = np.concatenate([[0.0], np.cumsum(np.diff(grid) * np.maximum(load[:-1], 0.0)
+                                            / inertia)])
+    upper = np.maximum.accumulate(desired + band + drop) - drop
     return _widen(lower, upper, grid, "inertia.w", contained, margin)
 
 
@@ -286,6 +288,12 @@ class Window(NamedTuple):
     optimal: OptimalControlResult
     pid_held_energy: float
 
+    @property
+    def energy(self) -> float:
+        """The optimum's E_in over the window [J]."""
+        e_in = self.optimal["energy.pump_shaft"]
+        return float(e_in[-1] - e_in[0])
+
 
 def solve_windows(control: str = "velocity", motor: str = "fixed", *, width: float = 20.0,
                   dt: float = 0.1, degree: int = 3, band: float = DEFAULT_BAND,
@@ -304,10 +312,11 @@ def solve_windows(control: str = "velocity", motor: str = "fixed", *, width: flo
     if pid is None:
         _, pid = run_case(SwingCase(control, motor, cycle=cycle, params=params))
     n = int(round(width / dt))
-    count = int(math.floor(cycle.duration / width + 1e-9))
-    if n < 1 or count < 1:
-        raise ValueError(f"solve_windows: width {width} s must hold a grid interval "
-                         f"({dt} s) and fit in the cycle ({cycle.duration} s)")
+    count = int(round(cycle.duration / width))
+    if n < 1 or abs(n * dt - width) > 1e-9 * width or count < 1 \
+            or abs(count * width - cycle.duration) > 1e-9 * cycle.duration:
+        raise ValueError(f"solve_windows: the window width {width} s must be a multiple of "
+                         f"dt = {dt} s and divide the cycle ({cycle.duration} s)")
     setup = _setup(control, motor, cycle, params, cycle.duration, dt, pid, band,
                    angle_tolerance, margin, BAND_GRID)
     held = setup.pid_held
@@ -342,7 +351,7 @@ def run_mpc(control: str = "velocity", motor: str = "fixed", *, t_end: float = 2
             dt: float = 0.1, horizon: int = 20, degree: int = 3, band: float = DEFAULT_BAND,
             angle_tolerance: float = DEFAULT_ANGLE_TOLERANCE, cycle: WorkCycle | None = None,
             params: SwingParameters | None = None, pid: SimulationResult | None = None,
-            margin: float = WIDENING_MARGIN) -> CycleMpc:
+            margin: float = WIDENING_MARGIN, band_dt: float = BAND_GRID) -> CycleMpc:
     """Model-predictive control of the open-loop circuit over the first `t_end` seconds:
     every `dt` seconds the least E_in over the next `horizon` intervals within the same
     band as `solve_cycle`'s (widened to contain the PID), the first control applied to the
@@ -355,8 +364,11 @@ def run_mpc(control: str = "velocity", motor: str = "fixed", *, t_end: float = 2
         _, pid = run_case(SwingCase(control, motor, cycle=cycle, params=params))
     n = int(round((min(t_end + horizon * dt, cycle.duration)) / dt))
     grid = np.linspace(0.0, n * dt, n + 1)
-    setup = _setup(control, motor, cycle, params, n * dt, dt, pid, band, angle_tolerance,
-                   margin, dt)
+    # The band of `solve_cycle` (built on `band_dt`, which `dt` must divide) over the
+    # whole band intervals that cover the controller's last prediction.
+    band_horizon = min(math.ceil(n * dt / band_dt - 1e-9) * band_dt, cycle.duration)
+    setup = _setup(control, motor, cycle, params, band_horizon, dt, pid, band,
+                   angle_tolerance, margin, band_dt)
     model = setup.model
     controller = ModelPredictiveController(
         model, dt, horizon, controls=setup.controls, objective=Final("energy.pump_shaft"),
@@ -399,10 +411,11 @@ def motor_schedule_by_phase(cycle: WorkCycle, opt: OptimalControlResult,
     from the optimal displacement, and what the phase costs."""
     name = "motor.swash_fraction"
     t, u = opt.t, np.asarray(opt.controls[name])
-    mid, width = 0.5 * (t[1:] + t[:-1]), np.diff(t)
     rows = []
     for a, b, label in cycle_phases(cycle, float(t[-1])):
-        inside = (mid > a) & (mid < b)
+        # Each interval's held control weighted by its time inside the phase: exact, and
+        # defined for a phase shorter than an interval.
+        overlap = np.clip(np.minimum(t[1:], b) - np.maximum(t[:-1], a), 0.0, None)
         # The PID + table run on a uniform 1 ms sampling of the phase.
         sampled = np.interp(np.linspace(a, b, int(round((b - a) * 1000)) + 1), pid.t,
                             pid[name])
@@ -410,8 +423,7 @@ def motor_schedule_by_phase(cycle: WorkCycle, opt: OptimalControlResult,
         e_pid = np.interp([a, b], pid.t, pid["energy.pump_shaft"])
         rows.append({
             "start_s": a, "end_s": b, "phase": label,
-            "optimal_motor_fraction": float(np.sum(u[inside] * width[inside])
-                                            / np.sum(width[inside])),
+            "optimal_motor_fraction": float(np.dot(u, overlap) / np.sum(overlap)),
             "table_motor_fraction": float(np.mean(sampled)),
             "optimal_E_in_J": float(e_opt[1] - e_opt[0]),
             "pid_E_in_J": float(e_pid[1] - e_pid[0])})

@@ -85,7 +85,7 @@ def test_optimal_controls_replayed_by_sundials_give_the_same_energy_and_band(win
     excess = np.max(np.maximum(lower[1:] - w[1:], w[1:] - upper[1:]))
     # The collocated speed is in the band (the first test); SUNDIALS's, with the same
     # controls, leaves it by the transcription's error, within the band's margin
-    # (measured 0.6 rpm, where the swash drops from the relief-limited spin-up at 0.7 s).
+    # (measured 0.6 rpm, at 1.0 s, where the relief-limited spin-up ends).
     assert excess < REPLAY_TOLERANCE * DEFAULT_BAND
     report = summarize_replay(opt, again, lower, upper, "inertia.w",
                               tolerance=REPLAY_TOLERANCE * DEFAULT_BAND)
@@ -211,7 +211,11 @@ def test_windows_are_the_cycle_problem_shifted(window):
     assert second.t[0] == pytest.approx(2.0)
     for w in windows:
         spent = w.optimal.final("energy.pump_shaft") - w.optimal["energy.pump_shaft"][0]
+        assert w.energy == pytest.approx(spent, rel=1e-12)
         assert spent <= w.pid_held_energy
+    # A width that leaves part of the cycle out is refused, not solved in part.
+    with pytest.raises(ValueError, match="divide the cycle"):
+        solve_windows("velocity", "fixed", width=3.0, cycle=cycle, pid=window.pid)
 
 
 @pytest.mark.slow
