@@ -5,16 +5,23 @@
 `optimal_control(model, t_grid, controls=..., objective=..., constraints=...)` chooses some of
 the model's inputs on a time grid so as to minimize an objective built from named variables,
 subject to path constraints on named variables, and solves the problem with IPOPT
-(`casadi.nlpsol`, exact first and second derivatives).
+(`casadi.nlpsol`, exact first derivatives; the second, exact or projected per interval).
 
 Transcription (``method="collocation"``, the default): on every grid interval the
 differential states are polynomials through Radau points of the chosen degree (stiffly
 accurate, so a stiff hydraulic capacitance on a coarse grid is no trouble), the algebraic
 equations hold at every collocation point, and the interval equations are one CasADi
-Function mapped over all intervals. States that nothing else depends on (energy integrals,
-an angle) are *quadratures*: they are not decision variables but sums of the collocation
-quadrature over the intervals, so a model with ten energy accounts costs no more than one
-without them.
+Function mapped over all intervals. The Hessian of the Lagrangian is assembled the same way
+(`OptimalControlProblem.interval_hessian`): one interval's Hessian, compiled to C on long
+grids, mapped, and summed into the global pattern; by default (`DEFAULT_HESSIAN`) the
+solve begins with every block projected onto the positive semidefinite matrices. Sharp
+component laws give the exact blocks strong negative curvature, against which IPOPT's own
+remedy (a multiple of the identity added to the whole matrix) makes every step tiny; the
+projection acts where the curvature is. The optimality conditions tested stay exact
+(`HESSIANS` lists the choices). States
+that nothing else depends on (energy integrals, an angle) are *quadratures*: they are not
+decision variables but sums of the collocation quadrature over the intervals, so a model
+with ten energy accounts costs no more than one without them.
 
 ``method="single_shooting"`` integrates the model with SUNDIALS over each interval (the
 controls are then the only decision variables, and IPOPT uses a limited-memory Hessian); it
@@ -41,6 +48,8 @@ iterate of least constraint violation that IPOPT visited.
 
 from __future__ import annotations
 
+import os
+import tempfile
 import time as _time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -49,6 +58,7 @@ from typing import Any, Union
 
 import casadi as ca
 import numpy as np
+import scipy.sparse as sp
 
 from .component import TimeTable
 from .errors import HydrocompError
@@ -332,6 +342,141 @@ class _Tracker(ca.Callback):
         return [ca.DM(0)]
 
 
+def _assemble_blocks(nw: int, G: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                     si: np.ndarray, sj: np.ndarray, sv: np.ndarray
+                     ) -> tuple[ca.Sparsity, sp.csr_matrix, np.ndarray]:
+    """The global upper-triangular pattern of interval blocks (local `rows`, `cols`,
+    placed by `G`) plus constant triplets, the sparse matrix summing the blocks' values
+    (interval by interval, column-major) into its nonzeros, and the constants' values."""
+    N, nnz = G.shape[0], rows.size
+    gi, gj = G[:, rows], G[:, cols]
+    src = np.arange(N)[:, None] * nnz + np.arange(nnz)
+    keep = (gi >= 0) & (gj >= 0) & (gi <= gj)
+    gi, gj, src = gi[keep], gj[keep], src[keep]
+    # Column-major keys: the order of a CasADi pattern's nonzeros.
+    keys, inverse = np.unique(np.concatenate([gj * nw + gi, sj * nw + si]),
+                              return_inverse=True)
+    pattern = ca.Sparsity.triplet(nw, nw, (keys % nw).tolist(), (keys // nw).tolist())
+    summation = sp.csr_matrix((np.ones(gi.size), (inverse[:gi.size], src)),
+                              shape=(keys.size, N * nnz))
+    constants = np.zeros(keys.size)
+    np.add.at(constants, inverse[gi.size:], sv)
+    return pattern, summation, constants
+
+
+class _ProjectedHessian(ca.Callback):
+    """The Lagrangian's Hessian with every interval block projected onto the positive
+    semidefinite matrices (see `OptimalControlProblem.interval_hessian`)."""
+
+    def __init__(self, blocks: ca.Function, local: tuple[np.ndarray, np.ndarray], n: int,
+                 pattern: ca.Sparsity, summation: sp.csr_matrix, smoothing: np.ndarray,
+                 projection: str, margin: float) -> None:
+        ca.Callback.__init__(self)
+        self.blocks, (self.rows, self.cols), self.n = blocks, local, n
+        self.pattern, self.summation = pattern, summation
+        self.smoothing, self.projection, self.margin = smoothing, projection, margin
+        self.construct("nlp_hess_l", {})
+
+    def get_n_in(self) -> int:
+        return 4
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ("x", "p", "lam_f", "lam_g")[i]
+
+    def get_name_out(self, i: int) -> str:
+        return "hess_gamma_x_x"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return self.blocks.sparsity_in(i)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return self.pattern
+
+    def eval(self, arg: list[ca.DM]) -> list[ca.DM]:
+        values = np.array(self.blocks(*arg))
+        N, n = values.shape[1], self.n
+        block = np.zeros((N, n, n))
+        block[:, self.rows, self.cols] = values.T
+        # Only the blocks that are not already positive definite are decomposed.
+        change = ~_positive_definite(block, self.margin)
+        if change.any():
+            eigenvalues, vectors = np.linalg.eigh(block[change])
+            if self.projection == "mirror":
+                eigenvalues = np.abs(eigenvalues)
+            block[change] = (vectors * np.maximum(eigenvalues, self.margin)[:, None, :]) \
+                @ vectors.transpose(0, 2, 1)
+        total = self.summation @ block.ravel() + float(arg[2]) * self.smoothing
+        return [ca.DM(self.pattern, total)]
+
+
+def _positive_definite(blocks: np.ndarray, margin: float) -> np.ndarray:
+    """Per symmetric block of a stack, whether its Cholesky factorization of (block - margin
+    I) succeeds with pivots above 1e-12 of the block's diagonal: the factorization run
+    column by column on the whole stack at once."""
+    N, n = blocks.shape[0], blocks.shape[1]
+    L = np.zeros_like(blocks)
+    ok = np.ones(N, dtype=bool)
+    floor = 1e-12 * np.maximum(np.abs(np.diagonal(blocks, axis1=1, axis2=2)).max(axis=1),
+                               1e-300)
+    for j in range(n):
+        pivot = blocks[:, j, j] - margin - np.einsum("ij,ij->i", L[:, j, :j], L[:, j, :j])
+        ok &= pivot > floor
+        L[:, j, j] = np.sqrt(np.where(ok, pivot, 1.0))
+        if j + 1 < n:
+            L[:, j + 1:, j] = (blocks[:, j + 1:, j] - np.einsum(
+                "ikl,il->ik", L[:, j + 1:, :j], L[:, j, :j])) / L[:, j, j][:, None]
+    return ok
+
+
+def _declared(model: Model, name: str, which: str) -> float:
+    value = getattr(model.info(name), which)
+    return float(value) if value is not None else (-np.inf if which == "min" else np.inf)
+
+
+WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-6,
+              "warm_start_bound_push": 1e-8, "warm_start_mult_bound_push": 1e-8,
+              "warm_start_slack_bound_push": 1e-8}
+"""IPOPT options of a start from a solution of a neighbouring problem: keep its active set
+and multipliers instead of pushing every bound inward by the default 1 %."""
+
+PHASE_TOL = 1e-4
+"""IPOPT's tolerance for every phase but the last of a ``"hessian"`` sequence."""
+
+HESSIANS = ("mirror", "clip", "exact", "casadi")
+DEFAULT_HESSIAN = ("mirror", "exact")
+"""Solver option ``"hessian"``: one of these, or a sequence of them solved in turn, each
+phase from the previous one's primal-dual point, all but the last to `PHASE_TOL`
+(default `DEFAULT_HESSIAN`). "mirror" and "clip" project every interval block onto the
+positive semidefinite matrices before summing (negative eigenvalues replaced by their
+magnitude, or by zero): robust steps far from a solution, but only linear convergence
+near one, and blind to a saddle point. "exact" is the exact interval-assembled Hessian,
+"casadi" CasADi's Hessian of the whole expanded NLP (see
+`OptimalControlProblem.interval_hessian`). Where the Lagrangian does not separate by
+interval, or a Hessian approximation is asked for, CasADi's is used."""
+
+COMPILE_FROM_INTERVALS = 100
+"""Grids of at least this many intervals get their interval Hessian compiled to C by
+default (solver option ``"compile"``)."""
+
+
+def _compiled(function: ca.Function) -> ca.Function:
+    """`function` generated as C and compiled by the system's C compiler (CasADi's "shell"
+    importer), or `function` itself, with a warning, where no compiler works."""
+    try:
+        return ca.Function(function.name(), function.sx_in(), function.call(function.sx_in()),
+                           function.name_in(), function.name_out(),
+                           {"jit": True, "compiler": "shell",
+                            "jit_options": {"flags": ["-O1"], "directory":
+                                            tempfile.gettempdir() + os.sep}})
+    except RuntimeError as exc:
+        warnings.warn(f"optimal_control: {function.name()} could not be compiled ({exc}); "
+                      f"evaluating it in CasADi's virtual machine", stacklevel=3)
+        return function
+
+
 # --------------------------------------------------------------------------- the problem
 class OptimalControlProblem:
     """A transcribed optimal-control problem of a compiled `Model` (see the module text).
@@ -353,7 +498,10 @@ class OptimalControlProblem:
             from; without it the model is simulated with the controls' guesses.
         objective_scale: the objective is divided by this inside the NLP (default: its
             nominal size, see `_default_objective_scale`).
-        solver_options: IPOPT options (``{"max_iter": 500}``) and nlpsol options.
+        solver_options: IPOPT options (``{"max_iter": 500}``), nlpsol options, and
+            ``"hessian"`` (one of `HESSIANS`; where the Lagrangian does not separate by
+            interval, CasADi's) with ``"compile"`` (the interval Hessian compiled to C;
+            default from `COMPILE_FROM_INTERVALS` intervals on).
     """
 
     def __init__(self, model: Model, t_grid: Sequence[float], *,
@@ -405,6 +553,10 @@ class OptimalControlProblem:
         self._grid_base = self.grid.copy()
         self._data_symbols()
         self._solvers: dict[Any, tuple[ca.Function, _Tracker]] = {}
+        self._block_cache: dict[bool, tuple[ca.Function, np.ndarray, np.ndarray,
+                                            np.ndarray]] = {}
+        self._callbacks: list[ca.Callback] = []  # alive as long as their solvers
+        self._derivative_cache: dict[float, tuple[ca.Function, ca.Function]] = {}
         wall = _time.perf_counter()
         if method == "collocation":
             self._transcribe_collocation()
@@ -513,6 +665,11 @@ class OptimalControlProblem:
                 path.append(model.expression(c.name))
         rhs = ca.vertcat(rhs, *path)
         used = set(ca.jacobian_sparsity(rhs, model.x).get_triplet()[1]) if model.nx else set()
+        # So is a state with a declared range (a pressure above -1 atm): the collocated
+        # values are bounded by it (_add_common_constraints).
+        used |= {k for k, n in enumerate(model.state_names)
+                 if np.isfinite(_declared(model, n, "min"))
+                 or np.isfinite(_declared(model, n, "max"))}
         self.dyn = [k for k in range(model.nx) if k in used]
         self.quad = [k for k in range(model.nx) if k not in used]
         self.nd, self.nq, self.nz = len(self.dyn), len(self.quad), model.nz
@@ -745,6 +902,10 @@ class OptimalControlProblem:
             X_start, Xc_blocks, Zc_blocks, Ua, Ub, self.S0, self.S1, self.R0, self.R1,
             self._grid_base[:-1] + self.T_offset, self.h, self.P)
         Z_end = Zc_all[(d - 1) * nz:, :] if nz else ca.MX(0, N)
+        # The interval's local variables, column k for interval k, as the Hessian needs them.
+        self._interval_args = (ca.vertcat(X_start, Xc_all, Zc_all, Ua, Ub),
+                               self.S0, self.S1, self.R0, self.R1,
+                               self._grid_base[:-1] + self.T_offset, self.h, self.P)
         self._finish(w=[ca.vec(Xc_all), ca.vec(Zc_all), ca.vec(U)],
                      g_dyn=[ca.vec(defect), ca.vec(alg)], X_end=X_end, Z_end=Z_end,
                      Ub=Ub, quad_k=quad_k, integral_k=integral_k, U=U)
@@ -799,6 +960,7 @@ class OptimalControlProblem:
         end_signals = self.S0 + self.S1 * ca.repmat(ca.DM(self.h).T, self.n_sig, 1)
         path, final = f_end(self._grid_base[1:] + self.T_offset, X_end, Q_end, Z_end, Ub,
                             end_signals, self.P)
+        self._end_args = (self._grid_base[1:] + self.T_offset, end_signals)
         objective = final[:, -1] + ca.sum2(integral_k)
         self.nlp_w = ca.vertcat(*w)
         self.U_sym = U
@@ -857,6 +1019,20 @@ class OptimalControlProblem:
         self._u_slice = slice(offset, offset + nU)
         self.lbw[self._u_slice] = np.tile(self.u_lower, self.n_u_nodes)
         self.ubw[self._u_slice] = np.tile(self.u_upper, self.n_u_nodes)
+        if self.method == "collocation":
+            # Collocated states and algebraics within their declared ranges: the interior
+            # point method then never evaluates the model where its laws do not hold (a
+            # gauge pressure below -1 atm), and the optimum is physical.
+            n_points = self.degree * self.N
+            ranges = [(self.model.state_names[k], self.x_nominal[k]) for k in self.dyn] + \
+                [(n, self.z_nominal[i]) for i, n in enumerate(self.model.algebraic_names)]
+            lo = np.array([_declared(self.model, n, "min") / nom for n, nom in ranges])
+            hi = np.array([_declared(self.model, n, "max") / nom for n, nom in ranges])
+            nx_pts = self.nd * n_points
+            self.lbw[:nx_pts] = np.tile(lo[:self.nd], n_points)
+            self.ubw[:nx_pts] = np.tile(hi[:self.nd], n_points)
+            self.lbw[nx_pts:offset] = np.tile(lo[self.nd:], n_points)
+            self.ubw[nx_pts:offset] = np.tile(hi[self.nd:], n_points)
 
     # ------------------------------------------------------------------ NLP access
     @property
@@ -1037,30 +1213,55 @@ class OptimalControlProblem:
         ipopt: dict[str, Any] = {"print_level": 0, "max_iter": 3000, "tol": 1e-8,
                                  "acceptable_tol": 1e-6, "mu_strategy": "adaptive"}
         if start is not None:
-            # From a solution of a neighbouring problem: keep its active set and multipliers
-            # instead of pushing every bound inward by the default 1 %.
-            ipopt.update({"warm_start_init_point": "yes", "mu_init": 1e-6,
-                          "warm_start_bound_push": 1e-8, "warm_start_mult_bound_push": 1e-8,
-                          "warm_start_slack_bound_push": 1e-8})
+            ipopt.update(WARM_START)
         nlp_opts: dict[str, Any] = {"print_time": False}
         if self.method == "single_shooting":
             ipopt["hessian_approximation"] = "limited-memory"
         for key, value in self.solver_options.items():
-            (nlp_opts if key in ("expand", "print_time", "jit", "compiler", "jit_options")
-             else ipopt)[key] = value
-        nlp_opts["ipopt"] = ipopt
-        solver, tracker = self._solver(scale, nlp_opts, violation)
-        setup_time = _time.perf_counter() - wall - guess_time
+            (nlp_opts if key in ("expand", "print_time", "jit", "compiler", "jit_options",
+                                 "hessian", "compile", "hess_lag") else ipopt)[key] = value
+        hessian = nlp_opts.pop("hessian", DEFAULT_HESSIAN)
+        sequence = (hessian,) if isinstance(hessian, str) else tuple(hessian)
+        if not sequence or any(h not in HESSIANS for h in sequence):
+            raise ValueError(f"solver option 'hessian' must be one of {HESSIANS} or a "
+                             f"sequence of them, got {hessian!r}")
+        if "hess_lag" in nlp_opts or ipopt.get("hessian_approximation", "exact") != "exact" \
+                or not self._hessian_is_separable():
+            sequence = ("casadi",)
+        data = self._data(p_values)
         warm = {} if start is None else {"lam_x0": start._lam_x, "lam_g0": start._lam_g}
-        sol = solver(x0=w0, p=self._data(p_values), lbx=self.lbw, ubx=self.ubw, lbg=self.lbg,
-                     ubg=self.ubg, **warm)
-        stats = solver.stats()
-        self._last_stats = stats
+        phases: list[dict[str, Any]] = []
+
+        def run(w_start: np.ndarray, warm: dict[str, np.ndarray], hessian: str,
+                ipopt: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict[str, Any],
+                                                _Tracker]:
+            clock = _time.perf_counter()
+            solver, tracker = self._solver(scale, {**nlp_opts, "hessian": hessian,
+                                                   "ipopt": ipopt}, violation)
+            setup = _time.perf_counter() - clock
+            sol = solver(x0=w_start, p=data, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg,
+                         ubg=self.ubg, **warm)
+            stats = solver.stats()
+            phases.append({"hessian": hessian, "return_status": str(stats.get(
+                "return_status", "unknown")), "iterations": int(stats.get("iter_count", -1)),
+                "setup_time_s": setup, "time_s": _time.perf_counter() - clock})
+            self._last_stats = stats
+            return {k: np.array(sol[k]).ravel() for k in ("x", "lam_g", "lam_x")}, stats, \
+                tracker
+
+        loose = {"tol": max(ipopt["tol"], PHASE_TOL),
+                 "acceptable_tol": max(ipopt["acceptable_tol"], 10 * PHASE_TOL)}
+        sol, stats, tracker = run(w0, warm, sequence[0],
+                                  {**ipopt, **(loose if len(sequence) > 1 else {})})
+        for i, phase in enumerate(sequence[1:], start=2):
+            if stats.get("return_status") == "Infeasible_Problem_Detected":
+                break
+            sol, stats, tracker = run(
+                sol["x"], {"lam_x0": sol["lam_x"], "lam_g0": sol["lam_g"]}, phase,
+                {**ipopt, **(loose if i < len(sequence) else {}), **WARM_START})
         status = str(stats.get("return_status", "unknown"))
         success = bool(stats.get("success", False))
-        w = np.array(sol["x"]).ravel()
-        lam_g = np.array(sol["lam_g"]).ravel()
-        lam_x = np.array(sol["lam_x"]).ravel()
+        w, lam_g, lam_x = sol["x"], sol["lam_g"], sol["lam_x"]
         # An infeasible verdict ends at a minimizer of the constraint violation (IPOPT's
         # restoration phase); other failures keep the least-violating iterate seen.
         diagnosis = None
@@ -1072,9 +1273,10 @@ class OptimalControlProblem:
             lam_g, lam_x = np.zeros_like(lam_g), np.zeros_like(lam_x)
         solve_time = _time.perf_counter() - wall - guess_time
         result = self._result(w, lam_g, lam_x, p_values, success, status, {
-            "return_status": status, "iterations": int(stats.get("iter_count", -1)),
-            "solve_time_s": solve_time, "guess_time_s": guess_time,
-            "solver_setup_time_s": setup_time,
+            "return_status": status,
+            "iterations": sum(phase["iterations"] for phase in phases),
+            "phases": phases, "solve_time_s": solve_time, "guess_time_s": guess_time,
+            "solver_setup_time_s": sum(phase["setup_time_s"] for phase in phases),
             "build_time_s": self.build_time, "n_variables": int(self.nlp_w.numel()),
             "n_constraints": int(self.g.numel()), "n_intervals": self.N,
             "degree": self.degree if self.method == "collocation" else None,
@@ -1091,6 +1293,19 @@ class OptimalControlProblem:
         key = (scale, repr(sorted((k, repr(v)) for k, v in nlp_opts.items())))
         if key not in self._solvers:
             tracker = _Tracker(self.nlp_w.numel(), self.g.numel(), violation)
+            nlp_opts = dict(nlp_opts)
+            hessian = nlp_opts.pop("hessian")
+            # Compiling takes about half a second: worth it on long grids only.
+            compiled = nlp_opts.pop("compile", self.N >= COMPILE_FROM_INTERVALS)
+            if hessian != "casadi":
+                nlp_opts["hess_lag"] = self.interval_hessian(
+                    scale, compiled=compiled,
+                    projection=None if hessian == "exact" else hessian)
+                if nlp_opts.get("expand"):
+                    # The expanded first derivatives are shared by this problem's solvers
+                    # (the phases of a "hessian" sequence); f and g stay mapped.
+                    nlp_opts["grad_f"], nlp_opts["jac_g"] = self._first_derivatives(scale)
+                    nlp_opts["expand"] = False
             solver = ca.nlpsol("ocp", "ipopt", {"x": self.nlp_w, "p": self.P_all,
                                                 "f": self.objective_expr / scale,
                                                 "g": self.g},
@@ -1099,6 +1314,204 @@ class OptimalControlProblem:
         solver, tracker = self._solvers[key]
         tracker.best = None
         return solver, tracker
+
+    # ------------------------------------------------------------------ derivatives
+    def _hessian_is_separable(self) -> bool:
+        """Whether the Lagrangian is a sum of one term per interval: the path rows and the
+        final objective may depend on quadrature states only linearly (a quadrature at a
+        grid point sums every earlier interval, so a nonlinear term in it couples them)."""
+        if self.method != "collocation":
+            return False
+        if not self.nq:
+            return True
+        jac = ca.jacobian(ca.vertcat(self.e_path, self.e_final), self.s_xq)
+        return not ca.depends_on(jac, ca.vertcat(self.s_xd, self.s_xq, self.s_z, self.s_uc))
+
+    def interval_hessian(self, scale: float = 1.0, *, compiled: bool = False,
+                         projection: str | None = None, margin: float = 0.0
+                         ) -> ca.Function:
+        """The Hessian of the NLP's Lagrangian (upper triangle, IPOPT's ``hess_lag`` with
+        the objective divided by `scale`) assembled from one interval's Hessian.
+
+        The interval's Lagrangian (its collocation defects, algebraic equations, quadrature
+        increments, integral objective and the path rows at its end, each with its
+        multiplier) is differentiated twice in SX over the interval's own variables,
+        common subexpressions eliminated, and mapped over the grid; the blocks are summed
+        into the global pattern by a constant sparse matrix. A quadrature state enters the
+        rows at every later grid point, so its multipliers are summed backwards along the
+        grid first. This replaces the Hessian CasADi derives from the whole expanded NLP,
+        whose setup and evaluation grow with the grid (a 1,600-interval cycle: 19 s to set
+        up, 35 ms per evaluation).
+
+        Args:
+            scale: the objective's divisor inside the NLP.
+            compiled: the interval's Hessian generated as C and compiled (`_compiled`),
+                about four times faster than CasADi's virtual machine.
+            projection: None (exact), or every interval's block projected onto the
+                positive semidefinite matrices before summing, so that the sum is
+                positive semidefinite too: "mirror" replaces a negative eigenvalue by its
+                magnitude, "clip" raises it to zero (then everything below `margin` is
+                raised to it). Sharp laws (a valve's opening over a few kPa) give the
+                exact blocks large negative curvature; IPOPT then adds a multiple of the
+                identity to the whole matrix until its inertia is right, and takes tiny
+                steps everywhere. A projection changes the Newton step, not the problem:
+                the optimality conditions IPOPT tests are the exact ones.
+            margin: see `projection` (in the scaled variables' units).
+        """
+        blocks, rows, cols, G = self._interval_blocks(compiled)
+        lam_f, lam_g, values = self._block_values(blocks, scale)
+        si, sj, sv = self._smoothing_hessian()
+        local = rows, cols
+        if projection is not None:
+            # A projected block is dense over the variables its exact pattern touches
+            # (not, for instance, the interval's start state, on which it is linear).
+            active = np.unique(np.concatenate([rows, cols]))
+            position = np.full(G.shape[1], -1)
+            position[active] = np.arange(active.size)
+            local = position[rows], position[cols]
+            n = active.size
+            G = G[:, active]
+            rows, cols = (a.ravel() for a in np.meshgrid(np.arange(n), np.arange(n),
+                                                         indexing="ij"))
+        pattern, summation, smoothing = _assemble_blocks(self.nlp_w.numel(), G, rows, cols,
+                                                         si, sj, sv)
+        if projection is not None:
+            if projection not in ("mirror", "clip"):
+                raise ValueError(f"interval_hessian: projection must be 'mirror' or 'clip', "
+                                 f"got {projection!r}")
+            callback = _ProjectedHessian(
+                ca.Function("interval_blocks", [self.nlp_w, self.P_all, lam_f, lam_g],
+                            [values]),
+                local, n, pattern, summation, smoothing / scale, projection, margin)
+            self._callbacks.append(callback)
+            return callback
+        total = ca.mtimes(ca.DM(summation), ca.vec(values)) + lam_f / scale * ca.DM(smoothing)
+        return ca.Function("nlp_hess_l", [self.nlp_w, self.P_all, lam_f, lam_g],
+                           [ca.MX(pattern, total)], ["x", "p", "lam_f", "lam_g"],
+                           ["hess_gamma_x_x"])
+
+    def _interval_blocks(self, compiled: bool
+                         ) -> tuple[ca.Function, np.ndarray, np.ndarray, np.ndarray]:
+        """One interval's Lagrangian Hessian as a Function of its variables, data and
+        multipliers (its nonzeros, at local `rows`, `cols`), and `G`, the global index of
+        every local variable interval by interval (-1: the fixed initial state)."""
+        if not self._hessian_is_separable():
+            raise ValueError("interval_hessian: the Lagrangian does not separate by interval "
+                             "(single shooting, or a path row or final objective nonlinear "
+                             "in a quadrature state)")
+        if compiled in self._block_cache:
+            return self._block_cache[compiled]
+        d, nd, nz, nq, nc, N = self.degree, self.nd, self.nz, self.nq, self.nc, self.N
+        n_path, n_sig = self.e_path.numel(), self.n_sig
+        n_loc = nd * (d + 1) + nz * d + 2 * nc
+        v = ca.SX.sym("v", n_loc)
+        xs, xc = v[:nd], v[nd:nd * (d + 1)]
+        zc = v[nd * (d + 1):nd * (d + 1) + nz * d]
+        ua, ub = v[n_loc - 2 * nc:n_loc - nc], v[n_loc - nc:]
+        s0, s1 = ca.SX.sym("s0", n_sig), ca.SX.sym("s1", n_sig)
+        r0 = ca.SX.sym("r0", self.s_ref.numel())
+        r1 = ca.SX.sym("r1", self.s_ref.numel())
+        t0, h, t1 = ca.SX.sym("t0"), ca.SX.sym("h"), ca.SX.sym("t1")
+        sig1 = ca.SX.sym("sig1", n_sig)
+        lam_dyn = ca.SX.sym("lam_dyn", nd * d)
+        lam_alg = ca.SX.sym("lam_alg", nz * d)
+        lam_quad = ca.SX.sym("lam_quad", nq)
+        lam_path = ca.SX.sym("lam_path", n_path)
+        w_integral, w_final = ca.SX.sym("w_integral"), ca.SX.sym("w_final")
+        defect, alg, quad, integral = self.interval_function(
+            xs, ca.reshape(xc, nd, d), ca.reshape(zc, nz, d), ua, ub, s0, s1, r0, r1, t0, h,
+            self.s_p)
+        # The quadratures' value does not matter here: they enter the path rows linearly.
+        path, final = self.f_end(t1, xc[(d - 1) * nd:], ca.SX.zeros(nq),
+                                 zc[(d - 1) * nz:], ub, sig1, self.s_p)
+        lagrangian = (ca.dot(lam_dyn, ca.vec(defect)) + ca.dot(lam_alg, ca.vec(alg))
+                      + ca.dot(lam_quad, quad) + w_integral * integral
+                      + ca.dot(lam_path, path) + w_final * final)
+        hess = ca.hessian(lagrangian, v)[0]
+        rows, cols = (np.array(a, dtype=np.int64) for a in hess.sparsity().get_triplet())
+        nonzeros = ca.cse(ca.vertcat(*hess.nonzeros())) if hess.nnz() else ca.SX(0, 1)
+        block = ca.Function("interval_hessian",
+                            [v, s0, s1, r0, r1, t0, h, self.s_p, t1, sig1, lam_dyn, lam_alg,
+                             lam_quad, lam_path, w_integral, w_final], [nonzeros])
+        if compiled:
+            block = _compiled(block)
+        k = np.arange(N)[:, None]
+        o_z, o_u = nd * d * N, nd * d * N + nz * d * N
+        G = np.hstack([np.where(k > 0, (k - 1) * nd * d + (d - 1) * nd + np.arange(nd), -1),
+                       k * nd * d + np.arange(nd * d), o_z + k * nz * d + np.arange(nz * d),
+                       o_u + k * nc + np.arange(nc),
+                       o_u + (k + int(self.linear_controls)) * nc + np.arange(nc)]
+                      ).astype(np.int64)
+        self._block_cache[compiled] = (block, rows, cols, G)
+        return self._block_cache[compiled]
+
+    def _block_values(self, block: ca.Function, scale: float
+                      ) -> tuple[ca.MX, ca.MX, ca.MX]:
+        """The multipliers' symbols and every interval's Hessian nonzeros (columns) in
+        terms of the NLP's variables, parameters and those multipliers."""
+        d, nd, nz, nq, N = self.degree, self.nd, self.nz, self.nq, self.N
+        n_path = self.e_path.numel()
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.g.numel())
+        o_z = nd * d * N
+        lam_dyn_k = ca.reshape(lam_g[:o_z], nd * d, N)
+        lam_alg_k = ca.reshape(lam_g[o_z:o_z + nz * d * N], nz * d, N)
+        lam_path_k = ca.MX(n_path, N)
+        rows_path = self._path_rows()
+        if rows_path is not None:
+            idx = np.flatnonzero(self._path_kept.ravel(order="F"))
+            scatter = ca.DM(ca.Sparsity.triplet(n_path * N, idx.size, idx.tolist(),
+                                                list(range(idx.size))), 1.0)
+            lam_path_k = ca.reshape(ca.mtimes(scatter, lam_g[rows_path]), n_path, N)
+        weight = lam_f / scale
+        w_final_k = ca.horzcat(ca.MX(1, N - 1), weight)
+        t_end, sig_end = self._end_args
+        v_all, S0, S1, R0, R1, t_start, steps, P = self._interval_args
+        if nq:
+            # d(path, final)/d(quadratures): constant in the variables (_hessian_is_separable)
+            e_pf = ca.vertcat(self.e_path, self.e_final)
+            mult = ca.SX.sym("mult", e_pf.numel())
+            quad_weight = ca.Function("quad_weight", [self.s_t, self.s_sig, self.s_p, mult],
+                                      [ca.mtimes(ca.jacobian(e_pf, self.s_xq).T, mult)])
+            per_row = quad_weight.map(N)(t_end, sig_end, P, ca.vertcat(lam_path_k, w_final_k))
+            lam_quad_k = ca.repmat(ca.sum2(per_row), 1, N) - ca.cumsum(per_row, 1) + per_row
+        else:
+            lam_quad_k = ca.MX(0, N)
+        mapped = block.map(N, "thread", 2) if N >= 8 else block.map(N)
+        values = mapped(v_all, S0, S1, R0, R1, t_start, steps, P, t_end, sig_end, lam_dyn_k,
+                        lam_alg_k, lam_quad_k, lam_path_k, ca.repmat(weight, 1, N), w_final_k)
+        return lam_f, lam_g, values
+
+    def _smoothing_hessian(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The smoothing term's constant Hessian (triplets, upper triangle): c (nominal
+        du)^2 / spacing per pair of consecutive control values."""
+        nc, o_u = self.nc, self.nlp_w.numel() - self.nc * self.n_u_nodes
+        si, sj, sv = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)], [np.zeros(0)]
+        for i, c in enumerate(self.controls):
+            if not c.smoothing or self.n_u_nodes < 2:
+                continue
+            spacing = self.h if self.linear_controls else 0.5 * (self.h[:-1] + self.h[1:])
+            m = np.arange(self.n_u_nodes - 1)
+            a, b = o_u + m * nc + i, o_u + (m + 1) * nc + i
+            wgt = 2.0 * c.smoothing * self.u_nominal[i] ** 2 / spacing
+            si += [a, b, a]
+            sj += [a, b, b]
+            sv += [wgt, wgt, -wgt]
+        return np.concatenate(si), np.concatenate(sj), np.concatenate(sv)
+
+    def _first_derivatives(self, scale: float) -> tuple[ca.Function, ca.Function]:
+        """The objective's gradient and the constraints' Jacobian, in SX (the NLP expanded),
+        built once per objective scale."""
+        if scale not in self._derivative_cache:
+            fg = ca.Function("nlp_fg", [self.nlp_w, self.P_all],
+                             [self.objective_expr / scale, self.g]).expand()
+            x, p = fg.sx_in()
+            f, g = fg(x, p)
+            self._derivative_cache[scale] = (
+                ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"],
+                            ["f", "grad_f_x"]),
+                ca.Function("nlp_jac_g", [x, p], [g, ca.jacobian(g, x)], ["x", "p"],
+                            ["g", "jac_g_x"]))
+        return self._derivative_cache[scale]
 
     def continuation(self, steps: Sequence[Mapping[str, float]],
                      x0: np.ndarray | None = None) -> OptimalControlResult:
@@ -1157,7 +1570,8 @@ class OptimalControlProblem:
                               np.full(n, -np.inf)])
         ubg = np.concatenate([self.ubg[:rows.start], self.ubg[rows.stop:], np.full(n, np.inf),
                               self.ubg[rows]])
-        opts = {k: v for k, v in nlp_opts.items() if k != "iteration_callback"}
+        opts = {k: v for k, v in nlp_opts.items() if k not in ("iteration_callback",
+                                                                "compile")}
         opts["ipopt"] = {**ipopt, "max_iter": ipopt.get("max_iter", 3000)}
         solver = ca.nlpsol("elastic", "ipopt", {"x": ca.vertcat(self.nlp_w, e),
                                                 "p": self.P_all, "f": ca.sum1(e), "g": g},

@@ -311,3 +311,37 @@ def test_a_state_bounded_along_the_path_is_collocated_and_the_jacobian_stays_spa
     (nd, coarse), (_, fine) = jacobian_entries(40), jacobian_entries(80)
     assert nd == 2
     assert fine / coarse == pytest.approx(2.0, rel=0.05)
+
+
+class DrainedTank(Component):
+    """h' = u, the level declared non-negative."""
+
+    def build(self) -> None:
+        u = self.input("u", unit="m/s", min=-1.0, max=1.0)
+        h = self.variable("h", unit="m", start=1.0, min=0.0)
+        self.equation(der(h) == u)
+
+
+def test_declared_ranges_bound_the_collocated_states():
+    # Least final level from h(0) = 1 m at up to 1 m/s over 2 s: -1 m unbounded, 0 with the
+    # declared h >= 0. The level is collocated although only the objective uses it.
+    s = System("tank")
+    s.add(DrainedTank("tank"))
+    problem = OptimalControlProblem(s.compile(), np.linspace(0.0, 2.0, 11),
+                                    controls=["tank.u"], objective=Final("tank.h"))
+    assert problem.nd == 1
+    res = problem.solve()
+    assert res.success
+    assert res.final("tank.h") == pytest.approx(0.0, abs=1e-7)
+    assert res["tank.h"].min() >= -1e-7
+    # Algebraic variables are bounded the same way: the pressure between two orifices.
+    from .test_interval_hessian import drained_volume
+    volume = OptimalControlProblem(drained_volume(), np.linspace(0.0, 1.0, 4),
+                                   controls=[Control("pump.q", 0.0, 2e-4)],
+                                   objective=Integral("pump.q"))
+    model = volume.model
+    k = model.algebraic_names.index("first.port_b.p")
+    lower = model.info("first.port_b.p").min
+    assert np.isfinite(lower)
+    z_rows = slice(volume.nd * volume.degree * volume.N, volume._u_slice.start)
+    np.testing.assert_allclose(volume.lbw[z_rows][k::volume.nz], lower / volume.z_nominal[k])
