@@ -73,14 +73,16 @@ MOTOR_MIN_FRACTION = 0.05
 #: fraction of the band (or angle tolerance): an interior-point solver started on a bound
 #: edge has no interior to move in.
 WIDENING_MARGIN = 0.02
-#: Make-up valve opening widths [Pa] solved first, each from the previous solution, before
-#: the circuit's own (`CheckValve.transition_width`, 0.01 MPa). Where the pump leaves the
-#: line to the make-up valve (coasting) and takes it back, the line pressure crosses the
-#: valve's opening and the machines' low-pressure roundings, sharp on the scale of the
-#: 0.1 s grid. On the first 60 s IPOPT does not converge in 1,500 iterations on the circuit
-#: itself from the PID's start, and does in 99 + 239 through the rounder valve (README); a
-#: step that fails (the rounder valve brakes less, so a tight coast-down band can be out of
-#: its reach) is skipped.
+#: Make-up valve opening widths [Pa] that `solve_cycle(continuation=...)` can solve first,
+#: each from the previous solution, before the circuit's own
+#: (`CheckValve.transition_width`, 0.01 MPa). Where the pump leaves the line to the make-up
+#: valve (coasting) and takes it back, the line pressure crosses the valve's opening and
+#: the machines' low-pressure roundings, sharp on the scale of the 0.1 s grid. With the
+#: exact Hessian this continuation was needed on the first 60 s (1,500 iterations without
+#: converging directly, 99 + 239 through it); with the projected-then-exact Hessian
+#: (`hydrocomp.optimal_control.DEFAULT_HESSIAN`) the circuit converges directly, so the
+#: default is none (README). A step that fails (the rounder valve brakes less, so a tight
+#: coast-down band can be out of its reach) is skipped.
 MAKEUP_CONTINUATION = (1.0e5,)
 #: Grid [s] on which the PID's controls are held to widen the band (`_setup`): the band is
 #: the same on every control grid that divides it.
@@ -169,7 +171,7 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
                 method: str = "collocation", solver_options: dict[str, Any] | None = None,
                 pid: SimulationResult | None = None, margin: float = WIDENING_MARGIN,
                 params: SwingParameters | None = None,
-                continuation: Sequence[float] = MAKEUP_CONTINUATION,
+                continuation: Sequence[float] = (),
                 start: OptimalControlResult | None = None,
                 band_dt: float = BAND_GRID,
                 first_interval_splits: int = FIRST_INTERVAL_SPLITS) -> CycleBound:
@@ -179,7 +181,7 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
     the band is widened to contain it with `margin` (a fraction of the band or angle
     tolerance) to spare; the band does not depend on `dt`. The first interval is graded
     (`FIRST_INTERVAL_SPLITS`). `continuation` lists
-    make-up valve opening widths [Pa] solved first (see `MAKEUP_CONTINUATION`); the
+    make-up valve opening widths [Pa] solved first (e.g. `MAKEUP_CONTINUATION`); the
     result is always the circuit's own. `start` (an earlier optimum, e.g. on a coarser
     grid) replaces the PID's held controls as the start point."""
     cycle = cycle or work_cycle()
@@ -597,9 +599,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--t-end", type=float, default=None,
                         help="optimize only the first T seconds of the cycle")
     parser.add_argument("--continuation", action=argparse.BooleanOptionalAction,
-                        default=True,
+                        default=False,
                         help="solve through the rounder make-up valve first "
-                             "(MAKEUP_CONTINUATION); --no-continuation solves the circuit "
+                             "(MAKEUP_CONTINUATION); by default the circuit is solved "
                              "directly from the held PID")
     parser.add_argument("--mpc-horizon", type=int, default=0,
                         help="also run model-predictive control with this many intervals "

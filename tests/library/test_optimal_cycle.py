@@ -13,6 +13,7 @@ import pytest
 from hydrocomp.cli import main
 from hydrocomp.library.excavator import ENERGY_TERMS, RPM, SwingParameters, work_cycle
 from hydrocomp.library.optimal_cycle import (
+    DEFAULT_ANGLE_TOLERANCE,
     DEFAULT_BAND,
     MAKEUP_CONTINUATION,
     REPLAY_TOLERANCE,
@@ -157,43 +158,36 @@ def test_cli_writes_summary_and_trajectories(tmp_path):
     assert (out / "optimal_velocity_variable.png").exists()
 
 
-def test_cli_solves_directly_without_the_continuation(tmp_path):
-    out = tmp_path / "direct"
+def test_cli_solves_through_the_continuation_on_request(tmp_path):
+    out = tmp_path / "continued"
     code = main(["optimal-cycle", "--control", "position", "--motor", "fixed", "--t-end", "2",
-                 "--no-continuation", "--out", str(out)])
+                 "--continuation", "--out", str(out)])
     summary = json.loads((out / "summary.json").read_text())
     assert code == 0 and summary["success"]
-    assert "continuation" not in summary["solver"]
+    assert len(summary["solver"]["continuation"]) == len(MAKEUP_CONTINUATION) + 1
     assert summary["optimal"]["E_in_J"] <= summary["pid"]["E_in_J"]
 
 
-@pytest.mark.manual
-def test_whole_cycle_bound_is_below_the_pid():
-    # The whole cycle (README: converged, 4326.6 kJ against the held PID's 4432.6 kJ): the
-    # optimum needs less input energy than the PID's held replay on the same band, and is
-    # what the circuit does with its controls.
-    bound = solve_cycle("velocity", "fixed")
+@pytest.mark.slow
+@pytest.mark.parametrize("control, motor", [("velocity", "fixed"), ("velocity", "variable"),
+                                            ("position", "fixed"), ("position", "variable")])
+def test_whole_cycle_bound_converges_below_the_pid(control, motor):
+    # The whole cycle (README's table): IPOPT converges, the optimum needs less input energy
+    # than the PID's held replay on the same band, SUNDIALS replaying its controls gives the
+    # same E_in and stays in the band, and the energy accounts balance.
+    bound = solve_cycle(control, motor)
     opt = bound.optimal
-    assert opt.success
+    assert opt.success, opt.status
     assert opt.final("energy.pump_shaft") <= bound.pid_held.final("energy.pump_shaft")
-    again = bound.problem.replay(opt.controls)
-    assert again.final("energy.pump_shaft") == pytest.approx(opt.final("energy.pump_shaft"),
-                                                             rel=1e-3)
+    constraint = bound.problem.constraints[0]
+    report = summarize_replay(opt, bound.problem.replay(opt.controls),
+                              *band_on(constraint, opt.t), constraint.name)
+    assert math.fabs(report["E_in_relative_difference"]) < 1e-3
+    # The CLI warns above REPLAY_TOLERANCE of the band; the position replays exceed that by
+    # up to 30 % (README: 0.039 against 0.030 deg), so this bounds them at twice it.
+    tolerance = DEFAULT_BAND if control == "velocity" else DEFAULT_ANGLE_TOLERANCE
+    assert report["max_band_excess"] < 2 * REPLAY_TOLERANCE * tolerance
     assert abs(energy_balance_residual(opt)) < 1e-3
-
-
-@pytest.mark.manual
-@pytest.mark.parametrize("control, motor, continuation", [
-    ("position", "fixed", ()),
-    ("position", "variable", MAKEUP_CONTINUATION),
-    pytest.param("velocity", "variable", MAKEUP_CONTINUATION, marks=pytest.mark.xfail(
-        strict=True, reason="ends at IPOPT's iteration limit (README)")),
-])
-def test_whole_cycle_solve_converges(control, motor, continuation):
-    bound = solve_cycle(control, motor, continuation=continuation)
-    assert bound.optimal.success
-    assert bound.optimal.final("energy.pump_shaft") <= bound.pid_held.final(
-        "energy.pump_shaft")
 
 
 def test_windows_are_the_cycle_problem_shifted(window):
