@@ -48,8 +48,6 @@ iterate of least constraint violation that IPOPT visited.
 
 from __future__ import annotations
 
-import os
-import tempfile
 import time as _time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -63,7 +61,7 @@ import scipy.sparse as sp
 from .component import TimeTable
 from .errors import HydrocompError
 from .model import Model
-from .simulate import SimulationResult, simulate
+from .simulate import SimulationResult, jit_options, simulate
 
 Signal = Union[float, Callable[[float], float], TimeTable]
 Bound = Union[float, Sequence[float], np.ndarray, Callable[[float], float], TimeTable]
@@ -431,11 +429,6 @@ def _positive_definite(blocks: np.ndarray, margin: float) -> np.ndarray:
     return ok
 
 
-def _declared(model: Model, name: str, which: str) -> float:
-    value = getattr(model.info(name), which)
-    return float(value) if value is not None else (-np.inf if which == "min" else np.inf)
-
-
 WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-6,
               "warm_start_bound_push": 1e-8, "warm_start_mult_bound_push": 1e-8,
               "warm_start_slack_bound_push": 1e-8}
@@ -467,10 +460,7 @@ def _compiled(function: ca.Function) -> ca.Function:
     importer), or `function` itself, with a warning, where no compiler works."""
     try:
         return ca.Function(function.name(), function.sx_in(), function.call(function.sx_in()),
-                           function.name_in(), function.name_out(),
-                           {"jit": True, "compiler": "shell",
-                            "jit_options": {"flags": ["-O1"], "directory":
-                                            tempfile.gettempdir() + os.sep}})
+                           function.name_in(), function.name_out(), jit_options("-O1"))
     except RuntimeError as exc:
         warnings.warn(f"optimal_control: {function.name()} could not be compiled ({exc}); "
                       f"evaluating it in CasADi's virtual machine", stacklevel=3)
@@ -557,6 +547,7 @@ class OptimalControlProblem:
                                             np.ndarray]] = {}
         self._callbacks: list[ca.Callback] = []  # alive as long as their solvers
         self._derivative_cache: dict[float, tuple[ca.Function, ca.Function]] = {}
+        self._separable: bool | None = None
         wall = _time.perf_counter()
         if method == "collocation":
             self._transcribe_collocation()
@@ -582,10 +573,8 @@ class OptimalControlProblem:
                 raise ValueError(f"control {c.name!r}: interpolation must be 'constant' or "
                                  f"'linear', got {c.interpolation!r}")
             info = model.info(c.name)
-            lo = info.min if c.lower is None else c.lower
-            hi = info.max if c.upper is None else c.upper
-            lo = -np.inf if lo is None else float(lo)
-            hi = np.inf if hi is None else float(hi)
+            lo = float(info.min if c.lower is None else c.lower)
+            hi = float(info.max if c.upper is None else c.upper)
             if not lo <= hi:
                 raise ValueError(f"control {c.name!r}: lower bound {lo} above upper {hi}")
             if c.max_rate is not None and not c.max_rate > 0:
@@ -668,8 +657,7 @@ class OptimalControlProblem:
         # So is a state with a declared range (a pressure above -1 atm): the collocated
         # values are bounded by it (_add_common_constraints).
         used |= {k for k, n in enumerate(model.state_names)
-                 if np.isfinite(_declared(model, n, "min"))
-                 or np.isfinite(_declared(model, n, "max"))}
+                 if np.isfinite(model.info(n).min) or np.isfinite(model.info(n).max)}
         self.dyn = [k for k in range(model.nx) if k in used]
         self.quad = [k for k in range(model.nx) if k not in used]
         self.nd, self.nq, self.nz = len(self.dyn), len(self.quad), model.nz
@@ -1026,8 +1014,8 @@ class OptimalControlProblem:
             n_points = self.degree * self.N
             ranges = [(self.model.state_names[k], self.x_nominal[k]) for k in self.dyn] + \
                 [(n, self.z_nominal[i]) for i, n in enumerate(self.model.algebraic_names)]
-            lo = np.array([_declared(self.model, n, "min") / nom for n, nom in ranges])
-            hi = np.array([_declared(self.model, n, "max") / nom for n, nom in ranges])
+            lo = np.array([self.model.info(n).min / nom for n, nom in ranges])
+            hi = np.array([self.model.info(n).max / nom for n, nom in ranges])
             nx_pts = self.nd * n_points
             self.lbw[:nx_pts] = np.tile(lo[:self.nd], n_points)
             self.ubw[:nx_pts] = np.tile(hi[:self.nd], n_points)
@@ -1320,12 +1308,16 @@ class OptimalControlProblem:
         """Whether the Lagrangian is a sum of one term per interval: the path rows and the
         final objective may depend on quadrature states only linearly (a quadrature at a
         grid point sums every earlier interval, so a nonlinear term in it couples them)."""
-        if self.method != "collocation":
-            return False
-        if not self.nq:
-            return True
-        jac = ca.jacobian(ca.vertcat(self.e_path, self.e_final), self.s_xq)
-        return not ca.depends_on(jac, ca.vertcat(self.s_xd, self.s_xq, self.s_z, self.s_uc))
+        if self._separable is None:
+            if self.method != "collocation":
+                self._separable = False
+            elif not self.nq:
+                self._separable = True
+            else:
+                jac = ca.jacobian(ca.vertcat(self.e_path, self.e_final), self.s_xq)
+                self._separable = not ca.depends_on(
+                    jac, ca.vertcat(self.s_xd, self.s_xq, self.s_z, self.s_uc))
+        return self._separable
 
     def interval_hessian(self, scale: float = 1.0, *, compiled: bool = False,
                          projection: str | None = None, margin: float = 0.0
@@ -1358,6 +1350,12 @@ class OptimalControlProblem:
                 the optimality conditions IPOPT tests are the exact ones.
             margin: see `projection` (in the scaled variables' units).
         """
+        if projection not in (None, "mirror", "clip"):
+            raise ValueError(f"interval_hessian: projection must be None, 'mirror' or 'clip', "
+                             f"got {projection!r}")
+        if not (np.isfinite(margin) and margin >= 0.0):
+            raise ValueError(f"interval_hessian: margin must be finite and >= 0 (a negative "
+                             f"one leaves the blocks indefinite), got {margin!r}")
         blocks, rows, cols, G = self._interval_blocks(compiled)
         lam_f, lam_g, values = self._block_values(blocks, scale)
         si, sj, sv = self._smoothing_hessian()
@@ -1376,9 +1374,6 @@ class OptimalControlProblem:
         pattern, summation, smoothing = _assemble_blocks(self.nlp_w.numel(), G, rows, cols,
                                                          si, sj, sv)
         if projection is not None:
-            if projection not in ("mirror", "clip"):
-                raise ValueError(f"interval_hessian: projection must be 'mirror' or 'clip', "
-                                 f"got {projection!r}")
             callback = _ProjectedHessian(
                 ca.Function("interval_blocks", [self.nlp_w, self.P_all, lam_f, lam_g],
                             [values]),

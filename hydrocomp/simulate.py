@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import csv
 import math
+import os
+import tempfile
 import time as _time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -245,8 +247,7 @@ class _Simulator:
         if self.solver == "idas":
             opts["calc_ic"] = True
         if jit:
-            opts.update({"jit": True, "compiler": "shell",
-                         "jit_options": {"flags": ["-O2"], "verbose": False}})
+            opts.update(jit_options("-O2"))
         self.dae = dae
         self.opts = opts
         self.integrator = ca.integrator("simulate", self.solver, dae, float(grid[0]),
@@ -353,6 +354,14 @@ class _Simulator:
         opts = {k: v for k, v in self.opts.items() if k not in ("jit", "compiler",
                                                               "jit_options")}
         return ca.integrator("simulate_step", self.solver, step, 0.0, [1.0], opts)
+
+
+def jit_options(optimization: str = "-O2") -> dict[str, Any]:
+    """CasADi options that generate a Function as C and compile it with the system's C
+    compiler (the "shell" importer), its temporary files in the system's temporary folder."""
+    return {"jit": True, "compiler": "shell",
+            "jit_options": {"flags": [optimization], "verbose": False,
+                            "directory": tempfile.gettempdir() + os.sep}}
 
 
 def _as_model(system: Model | Component) -> Model:

@@ -197,19 +197,28 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
     params = case.params
     setup = _setup(control, motor, cycle, params, horizon, dt, pid, band, angle_tolerance,
                    margin, band_dt)
-    initial = initial_conditions(params)
-    options = {"expand": True, **(solver_options or {})}
-    problem = OptimalControlProblem(
-        setup.model, grid, controls=setup.controls, objective=Final("energy.pump_shaft"),
-        constraints=[setup.constraint], initial=initial, degree=degree,
-        method=method, warm_start=setup.pid_held if start is None else start,
-        solver_options=options)
+    problem = _least_input_energy(setup, grid, params, degree,
+                                  setup.pid_held if start is None else start,
+                                  solver_options, method)
     if continuation:
         steps = [{"makeup.transition_width": float(w)} for w in continuation] + [{}]
         optimal = problem.continuation(steps)
     else:
         optimal = problem.solve()
     return CycleBound(optimal, pid, setup.pid_held, problem)
+
+
+def _least_input_energy(setup: _Setup, grid: np.ndarray, params: SwingParameters,
+                        degree: int, warm_start: SimulationResult | OptimalControlResult,
+                        solver_options: dict[str, Any] | None, method: str = "collocation"
+                        ) -> OptimalControlProblem:
+    """The least-E_in problem on `grid` within `setup`'s band, from the study's initial
+    state."""
+    return OptimalControlProblem(
+        setup.model, grid, controls=setup.controls, objective=Final("energy.pump_shaft"),
+        constraints=[setup.constraint], initial=initial_conditions(params), degree=degree,
+        method=method, warm_start=warm_start,
+        solver_options={"expand": True, **(solver_options or {})})
 
 
 def _graded_grid(horizon: float, n: int, dt: float, splits: int) -> np.ndarray:
@@ -322,12 +331,8 @@ def solve_windows(control: str = "velocity", motor: str = "fixed", *, width: flo
     setup = _setup(control, motor, cycle, params, cycle.duration, dt, pid, band,
                    angle_tolerance, margin, BAND_GRID)
     held = setup.pid_held
-    problem = OptimalControlProblem(
-        setup.model, _graded_grid(n * dt, n, dt, first_interval_splits),
-        controls=setup.controls,
-        objective=Final("energy.pump_shaft"), constraints=[setup.constraint],
-        initial=initial_conditions(params), degree=degree, warm_start=held,
-        solver_options={"expand": True, **(solver_options or {})})
+    problem = _least_input_energy(setup, _graded_grid(n * dt, n, dt, first_interval_splits),
+                                  params, degree, held, solver_options)
     windows = []
     for k in range(count):
         t0 = k * width

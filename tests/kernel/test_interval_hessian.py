@@ -5,6 +5,8 @@ final objectives)."""
 
 from __future__ import annotations
 
+import warnings
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -149,7 +151,12 @@ def test_compiled_interval_hessian_equals_the_virtual_machine_one():
     p = problem._data(problem.p_values)
     lam_g = np.linspace(-1.0, 1.0, problem.g.numel())
     plain = np.array(ca.DM(problem.interval_hessian(2.0)(w, p, 0.7, lam_g)))
-    compiled = np.array(ca.DM(problem.interval_hessian(2.0, compiled=True)(w, p, 0.7, lam_g)))
+    with warnings.catch_warnings():
+        # A failed compilation falls back to the virtual machine with a warning: here it
+        # would make the comparison empty.
+        warnings.simplefilter("error")
+        hessian = problem.interval_hessian(2.0, compiled=True)
+    compiled = np.array(ca.DM(hessian(w, p, 0.7, lam_g)))
     np.testing.assert_allclose(compiled, plain, rtol=1e-12, atol=1e-12 * np.max(np.abs(plain)))
 
 
@@ -190,6 +197,14 @@ def test_projection_keeps_a_convex_problem_exact():
         projected = np.array(problem.interval_hessian(2.0, projection=projection)(
             w, p, 1.0, lam_g))
         np.testing.assert_allclose(projected, exact, atol=1e-12 * np.max(np.abs(exact)))
+
+
+def test_a_projection_that_would_not_be_semidefinite_is_refused():
+    problem = problem_for("worked_mass", "constant", 2, 0.0, "integral", False)
+    with pytest.raises(ValueError, match="margin must be finite and >= 0.*-0.1"):
+        problem.interval_hessian(projection="clip", margin=-0.1)
+    with pytest.raises(ValueError, match="projection must be.*'absolute'"):
+        problem.interval_hessian(projection="absolute")
 
 
 def test_an_unknown_hessian_is_refused_by_name():
