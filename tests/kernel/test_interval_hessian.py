@@ -23,6 +23,7 @@ from hydrocomp.optimal_control import (
     Path,
     _positive_definite,
 )
+from hydrocomp.simulate import jit_options
 
 from .parts import Ground, Orifice, Volume
 from .test_optimal_control import ControlledFlow, DoubleIntegrator
@@ -236,3 +237,12 @@ def test_the_exact_last_phase_is_what_converges():
     assert result.success
     assert [p["hessian"] for p in result.stats["phases"]] == list(DEFAULT_HESSIAN)
     assert result.stats["phases"][-1]["iterations"] < 50
+
+
+def test_jit_options_really_compile():
+    # The options hand the Function to the C compiler: a flag it does not know fails the
+    # build (without "jit" the Function would be built for CasADi's virtual machine).
+    x = ca.SX.sym("x")
+    assert float(ca.Function("square", [x], [x**2], jit_options())(3.0)) == 9.0
+    with pytest.raises(RuntimeError):
+        ca.Function("square", [x], [x**2], jit_options("--no-such-compiler-flag"))
