@@ -8,12 +8,17 @@ Modelica). Signal connectors carry one value that flows from a `RealOutput` to `
 |-----------------|---------------------------|--------------------------------------|
 | `HydraulicPort` | pressure `p` [Pa]         | volume flow `q` [m^3/s] into the part |
 | `Flange`        | angular speed `w` [rad/s] | torque `tau` [N m] acting on the part |
+| `TranslationalFlange` | position `s` [m]    | force `f` [N] acting on the part     |
 | `RealInput`     | `value`                   | none (causal signal)                 |
 | `RealOutput`    | `value`                   | none (causal signal)                 |
 
 The rotational flange carries speed rather than angle: hydrostatic drives are speed
 controlled, and an angle, where one is wanted, is the integral of a speed (see
 `components.mechanics.AngleSensor`).
+
+The translational flange carries the position, as Modelica.Mechanics.Translational's: a
+cylinder's chamber volumes and end stops are functions of the rod position, and a speed is
+the derivative of a position (see `components.translational`).
 """
 
 from __future__ import annotations
@@ -120,6 +125,16 @@ class Flange(Port):
     domain = "rotational"
     potentials = (PortField("w", "rad/s", "absolute angular speed", nominal=100.0),)
     flows = (PortField("tau", "N.m", "torque acting on the component", nominal=100.0),)
+
+
+class TranslationalFlange(Port):
+    """Translational connector: position `s` [m] along the axis and force `f` [N] acting on
+    the component (positive in the direction of positive `s`), as
+    Modelica.Mechanics.Translational.Interfaces.Flange."""
+
+    domain = "translational"
+    potentials = (PortField("s", "m", "absolute position", nominal=0.1),)
+    flows = (PortField("f", "N", "force acting on the component", nominal=1.0e3),)
 
 
 class SignalPort(Port):
