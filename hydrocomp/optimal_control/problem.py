@@ -58,10 +58,10 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from .component import TimeTable
-from .errors import HydrocompError
-from .model import Model
-from .simulate import SimulationResult, jit_options, simulate
+from ..component import TimeTable
+from ..errors import HydrocompError
+from ..model import Model
+from ..simulate import SimulationResult, jit_options, simulate
 
 Signal = Union[float, Callable[[float], float], TimeTable]
 Bound = Union[float, Sequence[float], np.ndarray, Callable[[float], float], TimeTable]
