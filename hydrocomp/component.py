@@ -41,8 +41,10 @@ from .units import (
     COMMON_SLIPS,
     UnitSlipWarning,
     UnspecifiedUnitWarning,
+    check_display_unit,
     check_unit,
     compatible,
+    convert,
     dimension_text,
     is_bare_number,
     si_unit_of,
@@ -99,6 +101,9 @@ class Parameter:
             unit it probably meant; values given with a unit never warn. None: no check.
         slips: the units a bare number is tried in (default: `COMMON_SLIPS` of `unit`,
             e.g. rpm for rad/s, bar and MPa for Pa).
+        display_unit: the unit values are shown in (Modelica's displayUnit: "cm3/rev",
+            "bar", "rpm"), by `Component.describe`, results asked for display units and an
+            exported FMU's model description; the value itself stays in `unit`. "": `unit`.
     """
 
     def __init__(self, default: float, unit: str = "", description: str = "", *,
@@ -106,8 +111,10 @@ class Parameter:
                  min_inclusive: bool = True, max_inclusive: bool = True,
                  allow_infinite: bool = False,
                  typical: tuple[Any, Any] | None = None,
-                 slips: Sequence[str] | None = None) -> None:
+                 slips: Sequence[str] | None = None, display_unit: str = "") -> None:
         self.unit = unit
+        check_display_unit(unit, display_unit, f"parameter [{unit}] {description!r}")
+        self.display_unit = display_unit
         self.default = float(to_si(default, unit, f"default of a parameter [{unit}]"))
         self.allow_infinite = allow_infinite
         self.description = description
@@ -132,7 +139,7 @@ class Parameter:
 
     def __set__(self, instance: Component, value: Any) -> None:
         raise AttributeError(
-            f"parameter {self.name!r} of {instance.describe()} is read-only; pass it to the "
+            f"parameter {self.name!r} of {instance.label()} is read-only; pass it to the "
             f"constructor or override it at simulation time"
         )
 
@@ -210,16 +217,17 @@ class Rating(Parameter):
     value to the constructor (``peak_pressure="450 bar"``), or ``math.inf`` for none.
 
     Args:
-        default, unit, description, typical, slips: as for `Parameter`.
+        default, unit, description, typical, slips, display_unit: as for `Parameter`.
         source: where the default comes from: the thesis (with a verbatim quotation and its
             section) or an assumption and its reason.
     """
 
     def __init__(self, default: Any, unit: str, description: str, *, source: str,
                  typical: tuple[Any, Any] | None = None,
-                 slips: Sequence[str] | None = None) -> None:
+                 slips: Sequence[str] | None = None, display_unit: str = "") -> None:
         super().__init__(default, unit, description, min=0.0, min_inclusive=False,
-                         allow_infinite=True, typical=typical, slips=slips)
+                         allow_infinite=True, typical=typical, slips=slips,
+                         display_unit=display_unit)
         self.source = source
 
     def __get__(self, instance: Component | None, owner: type) -> Any:
@@ -362,38 +370,75 @@ def _range_of(low: float, high: float, low_in: bool = True, high_in: bool = True
 
 
 def _text_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    if "SI" in headers:  # the SI column only where some value is shown in a display unit
+        k = list(headers).index("SI")
+        if not any(r[k] for r in rows):
+            headers = [h for j, h in enumerate(headers) if j != k]
+            rows = [[c for j, c in enumerate(r) if j != k] for r in rows]
     widths = [max(len(str(r[k])) for r in [headers, *rows]) for k in range(len(headers))]
     line = "  ".join(f"{{:<{w}}}" for w in widths)
     return [line.format(*headers).rstrip(), line.format(*("-" * w for w in widths))] + [
         line.format(*map(str, r)).rstrip() for r in rows]
 
 
-def describe_table(cls: type[Component]) -> str:
-    """The table of `Component.describe()` for the class `cls` (built once with its
-    defaults to list what `build` creates)."""
+def _shown(value: float, unit: str, display: str) -> tuple[str, str]:
+    """(value, unit) as a table shows them: in the display unit when there is one."""
+    if display and math.isfinite(value):
+        return f"{float(convert(value, unit, display, 'describe')):.6g}", display
+    return f"{value:.6g}" if math.isfinite(value) else f"{value:g}", (display or unit)
+
+
+def _display_range(low: float, high: float, unit: str, display: str, low_in: bool = True,
+                   high_in: bool = True) -> str:
+    """A range as `_range_of` writes it, in the display unit when there is one."""
+    if display:
+        low, high = (float(convert(b, unit, display, "describe")) for b in (low, high))
+    return _range_of(low, high, low_in, high_in)
+
+
+def _si_text(value: float, unit: str, display: str) -> str:
+    """The SI value beside one shown in a display unit ("2.22817e-05 m3/rad"), else ''."""
+    return f"{value:.6g} {unit}" if display and math.isfinite(value) else ""
+
+
+def describe_table(cls: type[Component], instance: Component | None = None) -> str:
+    """The table of `Component.describe()`: for the class `cls` with its defaults (built
+    once with them to list what `build` creates), or for `instance` with its values. Values
+    with a display unit are shown in it, with the SI value beside them."""
     summary = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
-    lines = [f"{cls.__name__}: {summary}".rstrip(": ")]
+    title = cls.__name__ if instance is None else instance.label()
+    lines = [f"{title}: {summary}".rstrip(": ")]
+    value_header = "default" if instance is None else "value"
     params = cls.declared_parameters()
     if params:
+        rows = []
+        for n, d in params.items():
+            value = d.default if instance is None else instance.parameter_value(n)
+            shown, unit = _shown(value, d.unit, d.display_unit)
+            rows.append([n, shown, unit, _si_text(value, d.unit, d.display_unit),
+                         _display_range(d.min, d.max, d.unit, d.display_unit,
+                                        d.min_inclusive, d.max_inclusive), d.description])
         lines += ["", "parameters"] + _text_table(
-            ["name", "default", "unit", "range", "description"],
-            [[n, f"{d.default:g}", d.unit, _range_of(d.min, d.max, d.min_inclusive,
-                                                     d.max_inclusive), d.description]
-             for n, d in params.items()])
+            ["name", value_header, "unit", "SI", "range", "description"], rows)
     ratings = cls.declared_ratings()
     if ratings:
-        lines += ["", "ratings (monitored, not parameters)"] + _text_table(
-            ["name", "default", "unit", "description", "source"],
+        rows = []
+        for n, r in ratings.items():
+            value = r.default if instance is None else instance.rating(n)
+            shown, unit = _shown(value, r.unit, r.display_unit)
             # The source's kind (the thesis's table or an assumption); the whole of it, with
             # the quotation, is the Rating's repr and the class's documentation.
-            [[n, f"{r.default:g}", r.unit, r.description, r.source.split(":")[0]]
-             for n, r in ratings.items()])
-    try:
-        instance = cls(cls.__name__.lower())
-    except Exception as exc:  # noqa: BLE001 - some parts need constructor arguments
-        lines += ["", f"(ports and variables are created at construction, which needs "
-                      f"arguments: {exc})"]
-        return "\n".join(lines)
+            rows.append([n, shown, unit, _si_text(value, r.unit, r.display_unit),
+                         r.description, r.source.split(":")[0]])
+        lines += ["", "ratings (monitored, not parameters)"] + _text_table(
+            ["name", value_header, "unit", "SI", "description", "source"], rows)
+    if instance is None:
+        try:
+            instance = cls(cls.__name__.lower())
+        except Exception as exc:  # noqa: BLE001 - some parts need constructor arguments
+            lines += ["", f"(ports and variables are created at construction, which needs "
+                          f"arguments: {exc})"]
+            return "\n".join(lines)
     ports = [(n, p) for n, p in instance._ports.items() if not isinstance(p, SignalPort)]
     if ports:
         lines += ["", "ports"] + _text_table(
@@ -408,11 +453,29 @@ def describe_table(cls: type[Component]) -> str:
                 ["name", "unit", "range", "description"],
                 [[n, p.unit, _range_of(p.min, p.max), p.description] for n, p in signals])
     if instance._variables:
+        rows = []
+        for n, v in instance._variables.items():
+            shown, unit = _shown(v.start, v.unit, v.display_unit)
+            rows.append([n, unit, shown, _display_range(v.min, v.max, v.unit, v.display_unit),
+                         v.description])
         lines += ["", "variables"] + _text_table(
-            ["name", "unit", "start", "range", "description"],
-            [[n, v.unit, f"{v.start:g}", _range_of(v.min, v.max), v.description]
-             for n, v in instance._variables.items()])
+            ["name", "unit", "start", "range", "description"], rows)
+    if instance._children:
+        lines += ["", "parts"] + _text_table(
+            ["name", "type", "description"],
+            [[n, type(c).__name__,
+              " ".join((type(c).__doc__ or "").strip().split("\n\n")[0].split())[:70]]
+             for n, c in instance._children.items()])
     return "\n".join(lines)
+
+
+def describe_html(component: Component) -> str:
+    """`describe` of an instance as HTML, for Jupyter (`Component._repr_html_`): the
+    table text in a <pre> block, escaped."""
+    import html
+
+    text = component.describe()
+    return f"<pre>{html.escape(text)}</pre>"
 
 
 class Component:
@@ -463,18 +526,18 @@ class Component:
             close = sorted({c for u in unknown for c in difflib.get_close_matches(u, known)})
             hint = f" (did you mean {', '.join(map(repr, close))}?)" if close else ""
             raise ParameterError(
-                f"{self.describe()}: unknown parameter(s) {sorted(unknown)}{hint}; "
+                f"{self.label()}: unknown parameter(s) {sorted(unknown)}{hint}; "
                 f"known parameters are {sorted(declared)}"
                 + (f", ratings {sorted(ratings)}" if ratings else "")
             )
         for pname, declaration in declared.items():
             value = declaration.validate(parameters.get(pname, declaration.default),
-                                         self.describe(), given=pname in parameters)
+                                         self.label(), given=pname in parameters)
             self._parameters[pname] = ParameterValue(
                 declaration, ca.SX.sym(pname), value, self)
         for pname, rating in ratings.items():
             self._ratings[pname] = rating.validate(parameters.get(pname, rating.default),
-                                                   self.describe(), given=pname in parameters)
+                                                   self.label(), given=pname in parameters)
         object.__setattr__(self, "_initialising", False)
         self.build()
         self.check()
@@ -517,7 +580,7 @@ class Component:
         elif port in self._ports and (field or "value") in self._ports[port].variables:
             var = self._ports[port].variables[field or "value"]
         else:
-            raise KeyError(f"{self.describe()}: rate(): no variable {name!r}")
+            raise KeyError(f"{self.label()}: rate(): no variable {name!r}")
         # Two ratings on one variable: the tighter one holds (and names the limit).
         if low > var.rated_min:
             var.rated_min, var.rated_min_text = float(low), rating
@@ -533,7 +596,7 @@ class Component:
     def __setattr__(self, key: str, value: Any) -> None:
         if isinstance(value, Port) and not self.__dict__.get("_initialising", True):
             if key in self._ports:
-                raise ValueError(f"{self.describe()}: port {key!r} is declared twice")
+                raise ValueError(f"{self.label()}: port {key!r} is declared twice")
             value._attach(self, key)
             self._ports[key] = value
         elif (isinstance(value, Component) and key != "parent"
@@ -548,21 +611,21 @@ class Component:
             raise ValueError("add(name=...) takes exactly one component")
         for comp in components:
             if not isinstance(comp, Component):
-                raise TypeError(f"{self.describe()}: add() takes components, got {comp!r}")
+                raise TypeError(f"{self.label()}: add() takes components, got {comp!r}")
             cname = name or comp.name
             if not cname:
-                raise ValueError(f"{self.describe()}: a sub-component needs a name: {comp!r}")
-            check_name(cname, f"{self.describe()}: sub-component")
+                raise ValueError(f"{self.label()}: a sub-component needs a name: {comp!r}")
+            check_name(cname, f"{self.label()}: sub-component")
             if comp.parent is not None:
                 raise ValueError(
-                    f"{comp.describe()} is already part of {comp.parent.describe()}")
+                    f"{comp.label()} is already part of {comp.parent.label()}")
             if cname in self._children or cname in self._ports:
-                raise ValueError(f"{self.describe()}: the name {cname!r} is already used")
+                raise ValueError(f"{self.label()}: the name {cname!r} is already used")
             if comp.name is None:
                 comp.name = cname
             elif comp.name != cname:
                 raise ValueError(
-                    f"{self.describe()}: component named {comp.name!r} added as {cname!r}")
+                    f"{self.label()}: component named {comp.name!r} added as {cname!r}")
             object.__setattr__(comp, "parent", self)
             self._children[cname] = comp
             object.__setattr__(self, cname, comp)
@@ -570,20 +633,23 @@ class Component:
 
     def variable(self, name: str, *, start: float = 0.0, unit: str = "",
                  description: str = "", nominal: float = 1.0,
-                 min: float = -math.inf, max: float = math.inf) -> ca.SX:
+                 min: float = -math.inf, max: float = math.inf,
+                 display_unit: str = "") -> ca.SX:
         """Declare a scalar unknown and return its symbol. A variable whose derivative
         `der(v)` appears in an equation becomes a state; `start` is then its initial value,
-        otherwise a guess for initialization."""
+        otherwise a guess for initialization. `display_unit` ("rpm", "bar") is the unit its
+        values are shown in (see `Parameter`); the variable itself is in `unit`."""
         if name in self._variables or name in self._ports:
-            raise ValueError(f"{self.describe()}: variable {name!r} is declared twice")
-        check_unit(unit, f"{self.describe()}: variable {name!r}")
+            raise ValueError(f"{self.label()}: variable {name!r} is declared twice")
+        check_unit(unit, f"{self.label()}: variable {name!r}")
+        check_display_unit(unit, display_unit, f"{self.label()}: variable {name!r}")
         if not nominal or not math.isfinite(nominal):
-            raise ValueError(f"{self.describe()}: variable {name!r} needs a finite, non-zero "
+            raise ValueError(f"{self.label()}: variable {name!r} needs a finite, non-zero "
                              f"nominal value, got {nominal!r}")
         var = Variable(name=name, sym=ca.SX.sym(name), unit=unit, description=description,
-                       start=float(to_si(start, unit, f"{self.describe()}: start of {name!r}")),
+                       start=float(to_si(start, unit, f"{self.label()}: start of {name!r}")),
                        nominal=abs(float(nominal)), owner=self,
-                       min=min, max=max)
+                       min=min, max=max, display_unit=display_unit)
         self._variables[name] = var
         return var.sym
 
@@ -598,7 +664,7 @@ class Component:
         "1" is dimensionless. [`min`, `max`] is the input's valid range: `simulate` and an
         exported FMU refuse values outside it.
         """
-        check_unit(unit, f"{self.describe()}: input {name!r}")
+        check_unit(unit, f"{self.label()}: input {name!r}")
         port = RealInput(description, unit=unit, start=start, nominal=nominal, min=min,
                          max=max)
         setattr(self, name, port)
@@ -610,7 +676,7 @@ class Component:
         """Declare a signal output port `name` whose value is `expression`. [`min`, `max`] is
         its physical range (a loss power >= 0, an efficiency in [0, 1]): a simulated value
         outside it is a warning on the result (see `hydrocomp.monitors`)."""
-        check_unit(unit, f"{self.describe()}: output {name!r}")
+        check_unit(unit, f"{self.label()}: output {name!r}")
         port = RealOutput(description, unit=unit, nominal=nominal, min=min, max=max)
         setattr(self, name, port)
         self.equation(port.value == expression, label=f"{name} = output")
@@ -623,7 +689,7 @@ class Component:
         segment and restarts the integrator at its breakpoints; code generation uses its
         closed form."""
         if table.unit and not compatible(table.unit, unit):
-            raise UnitError(f"{self.describe()}: time table {name!r} {unit_text(unit)} was "
+            raise UnitError(f"{self.label()}: time table {name!r} {unit_text(unit)} was "
                             f"given values in [{table.unit}], a different dimension")
         sym = self.variable(name, unit=unit, description=description or "time table value",
                             start=float(table(0.0)))
@@ -651,18 +717,18 @@ class Component:
         connected; a signal connection needs exactly one driver.
         """
         if len(ports) < 2:
-            raise ConnectError(f"{self.describe()}: connect() needs at least two ports")
+            raise ConnectError(f"{self.label()}: connect() needs at least two ports")
         for port in ports:
             if not isinstance(port, Port):
                 raise ConnectError(
-                    f"{self.describe()}: connect() takes ports, got {port!r}")
+                    f"{self.label()}: connect() takes ports, got {port!r}")
             if port.owner is None:
-                raise ConnectError(f"{self.describe()}: {port!r} belongs to no component")
+                raise ConnectError(f"{self.label()}: {port!r} belongs to no component")
             if port.owner is not self and port.owner.parent is not self:
                 raise ConnectError(
-                    f"{self.describe()}: cannot connect {port.path}: it belongs to "
-                    f"{port.owner.describe()}, which is not a direct part of "
-                    f"{self.describe()} (add it first)"
+                    f"{self.label()}: cannot connect {port.path}: it belongs to "
+                    f"{port.owner.label()}, which is not a direct part of "
+                    f"{self.label()} (add it first)"
                 )
         first = ports[0]
         for other in ports[1:]:
@@ -670,7 +736,7 @@ class Component:
                 isinstance(first, SignalPort) and isinstance(other, SignalPort)
             ):
                 raise ConnectError(
-                    f"{self.describe()}: cannot connect {first.path} "
+                    f"{self.label()}: cannot connect {first.path} "
                     f"({type(first).__name__}, {first.domain}) to {other.path} "
                     f"({type(other).__name__}, {other.domain}): ports of different domains"
                 )
@@ -686,7 +752,7 @@ class Component:
             for b in declared:
                 if not compatible(a.unit, b.unit):
                     raise ConnectError(
-                        f"{self.describe()}: cannot connect {a.path} {unit_text(a.unit)} to "
+                        f"{self.label()}: cannot connect {a.path} {unit_text(a.unit)} to "
                         f"{b.path} {unit_text(b.unit)}: the units have different dimensions "
                         f"({dimension_text(a.unit)} is not {dimension_text(b.unit)}); put a "
                         f"Gain(k=..., unit={b.unit!r}) between them (its input takes any "
@@ -704,7 +770,7 @@ class Component:
         if len(drivers) > 1:
             driven = [p.path for p in members.values() if not self._drives(p)]
             raise ConnectError(
-                f"{self.describe()}: signal input {', '.join(driven) or '?'} would be driven "
+                f"{self.label()}: signal input {', '.join(driven) or '?'} would be driven "
                 f"by several outputs ({', '.join(p.path for p in drivers)}); a signal has "
                 f"exactly one driver")
         if len(drivers) == 1 and not drivers[0].unit:
@@ -726,8 +792,8 @@ class Component:
             declare = (f"declare its unit ({type(block).__name__}(..., unit="
                        f"{sink.unit!r})) or " if keyword else "")
             warnings.warn(
-                f"{self.describe()}: {driver.path} {unit_text(driver.unit)} drives "
-                f"{sink.path} {unit_text(sink.unit)}: {block.describe()} declares no unit "
+                f"{self.label()}: {driver.path} {unit_text(driver.unit)} drives "
+                f"{sink.path} {unit_text(sink.unit)}: {block.label()} declares no unit "
                 f"for {driver.name!r}, so its value is read in {sink.unit} as it is; "
                 f"{declare}put a Gain(k=..., unit={sink.unit!r}) between them to say what it "
                 f"is", UnspecifiedUnitWarning, stacklevel=user_stacklevel())
@@ -749,14 +815,25 @@ class Component:
 
     @_class_or_instance
     def describe(self_or_cls: Any) -> str:  # noqa: N805 - the class or the instance
-        """On a class, ``VariableDisplacementPump.describe()``: a table of its ports (domain,
-        unit), parameters (default, unit, range, description), inputs, outputs and
-        variables. On an instance: its one-line label for messages,
-        ``"VariableDisplacementPump 'pump'"``."""
+        """On a class, ``VariableDisplacementPump.describe()``: a table of its parameters
+        (default, unit, range, description), ratings, ports (domain, unit), inputs, outputs
+        and variables. On an instance, ``pump.describe()``: the same table with that
+        instance's values, headed by its `label`, and its parts for a composite. Values
+        with a display unit are shown in it ("140 cm3/rev"), the SI value beside them."""
         if isinstance(self_or_cls, type):
             return describe_table(self_or_cls)
-        where = self_or_cls.path or self_or_cls.name or "<unnamed>"
-        return f"{type(self_or_cls).__name__} {where!r}"
+        return describe_table(type(self_or_cls), self_or_cls)
+
+    def label(self) -> str:
+        """The one-line label that messages name this component by,
+        ``"VariableDisplacementPump 'pump'"`` (its path, or its name while it is no part
+        of a system)."""
+        where = self.path or self.name or "<unnamed>"
+        return f"{type(self).__name__} {where!r}"
+
+    def _repr_html_(self) -> str:
+        """Jupyter shows a component as its `describe` table."""
+        return describe_html(self)
 
     def parameter_value(self, name: str) -> float:
         return self._parameters[name].value
@@ -778,7 +855,7 @@ class Component:
         known = sorted(list(self._variables) + list(self._parameters) + [
             f"{p}.{f}" if f != "value" else p
             for p, port_obj in self._ports.items() for f in port_obj.variables])
-        raise KeyError(f"{self.describe()} has no variable {name!r}; it has {known}")
+        raise KeyError(f"{self.label()} has no variable {name!r}; it has {known}")
 
     @property
     def ports(self) -> dict[str, Port]:
@@ -802,7 +879,7 @@ class Component:
         return _COMPILER(self, **options)
 
     def __repr__(self) -> str:
-        return f"<{self.describe()}>"
+        return f"<{self.label()}>"
 
 
 class System(Component):

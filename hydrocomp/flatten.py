@@ -52,6 +52,8 @@ class VariableInfo:
     rated_max: float = math.inf
     rated_min_text: str = ""
     rated_max_text: str = ""
+    #: The unit values are shown in (see `hydrocomp.variables.Variable.display_unit`).
+    display_unit: str = ""
 
 
 # ---------------------------------------------------------------------------------- flatten
@@ -168,7 +170,7 @@ def _warn_unconnected(root: Component, ports: list[Port]) -> None:
     them = "them" if len(ports) > 1 else "it"
     count = f"{len(ports)} port{'s' if len(ports) > 1 else ''}"
     warnings.warn(
-        f"{root.describe()}: {count} left unconnected, taken as closed (a hydraulic port "
+        f"{root.label()}: {count} left unconnected, taken as closed (a hydraulic port "
         f"passes no flow, a flange carries no torque): {listed}; connect {them}, or close "
         f"{them} on purpose: a hydraulic port with a Plug, a flange with a FreeEnd",
         UnconnectedPortWarning,

@@ -439,7 +439,7 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
         eq_text = [labels[i] for i in eqs]
         v_text = [var_names[j].removeprefix("der(").removesuffix(")") if j < len(DX)
                   else var_names[j] for j in vs]
-        lines = [f"{system.describe()}: {kind} ({n_eq} equations, {n_unknown} unknowns)."]
+        lines = [f"{system.label()}: {kind} ({n_eq} equations, {n_unknown} unknowns)."]
         if eq_text:
             lines.append("Equations that no unknown is left to satisfy (too many, or "
                          "redundant):")
@@ -534,7 +534,8 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
                                      var.nominal, var.min, var.max,
                                      rated_min=var.rated_min, rated_max=var.rated_max,
                                      rated_min_text=var.rated_min_text,
-                                     rated_max_text=var.rated_max_text)
+                                     rated_max_text=var.rated_max_text,
+                                     display_unit=var.display_unit)
         else:
             infos[nm] = VariableInfo(nm, "observed")
     state_names = [name_of(s) for s in state_syms]
@@ -559,7 +560,8 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
     for pv in flat.parameters:
         d = pv.declaration
         infos[pv.path] = VariableInfo(pv.path, "parameter", d.unit, d.description, pv.value,
-                                      1.0, d.min, d.max, d.min_inclusive, d.max_inclusive)
+                                      1.0, d.min, d.max, d.min_inclusive, d.max_inclusive,
+                                      display_unit=d.display_unit)
         decls[pv.path] = d
     return Model(
         system.name or type(system).__name__,
@@ -798,7 +800,7 @@ def _reduce_index(system, flat, residuals, X, DX, Z, labels, var_names, match, r
         r = res_all[base]
         if known and ca.depends_on(r, ca.vertcat(*known)):
             raise StructuralError(
-                f"{system.describe()}: index reduction needs the time derivative of "
+                f"{system.label()}: index reduction needs the time derivative of "
                 f"'{labels_all[base]}', which contains an input; give the input as a smooth "
                 f"signal inside the model or add compliance")
         inside = [k for k in result.adjacency[base] if result.var_derivative[k] >= 0]

@@ -66,8 +66,8 @@ class Port:
     def _attach(self, owner: Owner, name: str) -> None:
         if self.owner is not None:
             raise ValueError(
-                f"port {name!r} of {owner.describe()} is already attached to "
-                f"{self.owner.describe()} as {self.name!r}; create a new port instead"
+                f"port {name!r} of {owner.label()} is already attached to "
+                f"{self.owner.label()} as {self.name!r}; create a new port instead"
             )
         self.owner = owner
         self.name = name

@@ -135,7 +135,7 @@ def diagram(system: Any, path: str | Path | None = None, *, title: str | None = 
 
     children = system.children
     if not children:
-        raise ValueError(f"{system.describe()} has no components to draw")
+        raise ValueError(f"{system.label()} has no components to draw")
     nets = connection_sets(system)
     places = _layout(system, nets)
     layers = max(layer for layer, _ in places.values()) + 1

@@ -22,7 +22,8 @@ import pint
 from .errors import UnitError
 
 __all__ = ["COMMON_SLIPS", "UnitError", "UnitSlipWarning", "UnspecifiedUnitWarning",
-           "base_unit_exponents", "check_unit", "compatible", "dimension_text", "is_bare_number",
+           "base_unit_exponents", "check_display_unit", "check_unit", "compatible",
+           "dimension_text", "display_conversion", "is_bare_number",
            "registry", "slip_suggestions", "to_si", "unit_text", "user_stacklevel"]
 
 _EXPONENT = re.compile(r"\b([A-Za-z_]+)(-?\d+)\b")
@@ -228,3 +229,27 @@ def convert(values: Any, unit: str, display: str, where: str) -> Any:
     except pint.errors.DimensionalityError:
         raise UnitError(f"{where}: [{unit}] cannot be shown in [{display}] "
                         f"({dimension_text(unit)} is not {dimension_text(display)})") from None
+
+
+def check_display_unit(unit: str, display: str, where: str) -> None:
+    """Raise `UnitError` unless `display` ("rpm", "bar") can show values of `unit`: a unit
+    pint knows, of the same dimension, and `unit` itself specified. Empty `display`: none."""
+    if not display:
+        return
+    check_unit(display, f"{where}: display unit")
+    check_unit(unit, where)
+    if not unit:
+        raise UnitError(f"{where}: display unit [{display}] given but the unit is unspecified")
+    if not compatible(unit, display):
+        raise UnitError(f"{where}: display unit [{display}] cannot show [{unit}] "
+                        f"({dimension_text(display)} is not {dimension_text(unit)})")
+
+
+def display_conversion(unit: str, display: str) -> tuple[float, float]:
+    """(factor, offset) with value[display] = factor * value[unit] + offset, as pint converts
+    (the FMI ``<DisplayUnit factor offset>``): ``("rad/s", "rpm")`` -> (9.549..., 0.0),
+    ``("K", "degC")`` -> (1.0, -273.15)."""
+    check_display_unit(unit, display, "display_conversion")
+    zero = float(registry.Quantity(0.0, _parse(unit)).to(_parse(display)).magnitude)
+    one = float(registry.Quantity(1.0, _parse(unit)).to(_parse(display)).magnitude)
+    return one - zero, zero

@@ -20,7 +20,7 @@ class Owner(Protocol):
     @property
     def path(self) -> str: ...
 
-    def describe(self) -> str: ...
+    def label(self) -> str: ...
 
 #: The independent variable, time [s]. Components that depend on time use this symbol.
 time = ca.SX.sym("time")
@@ -57,6 +57,10 @@ class Variable:
     nominal: float = 1.0
     owner: Owner | None = None
     is_flow: bool = False
+    #: The unit values are shown in ("rpm", "bar", "L/min"; Modelica's displayUnit): by
+    #: `Component.describe`, by results asked for display units and in an exported FMU's
+    #: model description. "" shows them in `unit`. Values are always computed in `unit`.
+    display_unit: str = ""
     min: float = -math.inf
     max: float = math.inf
     #: A rated range (a datasheet limit, see `Component.rate`), which the result monitors

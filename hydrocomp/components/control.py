@@ -84,7 +84,7 @@ class PID(Component):
     def check(self) -> None:
         if self.parameter_value("y_min") >= self.parameter_value("y_max"):
             raise ParameterError(
-                f"{self.describe()}: y_min = {self.parameter_value('y_min')} must be below "
+                f"{self.label()}: y_min = {self.parameter_value('y_min')} must be below "
                 f"y_max = {self.parameter_value('y_max')}")
 
     @classmethod
@@ -181,7 +181,7 @@ class Saturation(Component):
     def check(self) -> None:
         if self.parameter_value("y_min") >= self.parameter_value("y_max"):
             raise ParameterError(
-                f"{self.describe()}: y_min = {self.parameter_value('y_min')} must be below "
+                f"{self.label()}: y_min = {self.parameter_value('y_min')} must be below "
                 f"y_max = {self.parameter_value('y_max')}")
 
 

@@ -42,7 +42,7 @@ def _rate_ports(component: Component, ports: tuple[str, ...]) -> None:
     """Port pressures up to the component's peak pressure rating (result monitors)."""
     for port in ports:
         component.rate(f"{port}.p", high=component.rating("peak_pressure"),
-                       rating=f"peak pressure rating of {component.describe()}")
+                       rating=f"peak pressure rating of {component.label()}")
 
 #: Maximum flow of the thesis's pump, 140 cm^3/rev at 2000 rpm [m^3/s] (280 L/min).
 _THESIS_MAX_FLOW = 140e-6 * 2000.0 / 60.0
@@ -72,7 +72,7 @@ class PartialCompressibleVolume(Component):
     """
 
     K0 = Parameter(1.56e9, "Pa", "secant bulk modulus of the oil at zero gauge pressure",
-                   min=0.0, min_inclusive=False, typical=_MODULI)
+                   min=0.0, min_inclusive=False, typical=_MODULI, display_unit="MPa")
     m = Parameter(5.6, "1", "pressure slope of the secant bulk modulus", min=0.0)
     air_fraction = Parameter(0.0, "1", "entrained air volume fraction at atmospheric pressure",
                              min=0.0, max=1.0, max_inclusive=False)
@@ -101,7 +101,7 @@ class PartialCompressibleVolume(Component):
         """Declare the pressure state, its storage equation, and return it."""
         p = self.variable("p", start=self.p_start, unit="Pa", nominal=1.0e7,
                           description="pressure (gauge; below -1 atm the oil cavitates)",
-                          min=-ABSOLUTE_ZERO_GAUGE)
+                          min=-ABSOLUTE_ZERO_GAUGE, display_unit="bar")
         self.equation(der(p) == self.bulk_modulus(p) / self.volume() * inflow,
                       label="der(p) = beta(p)/V * q_in")
         return p
@@ -121,7 +121,7 @@ class Volume(PartialCompressibleVolume):
     """
 
     V = Parameter(1.0e-3, "m3", "fluid volume", min=0.0, min_inclusive=False,
-                  typical=("0.01 L", "1000 L"))
+                  typical=("0.01 L", "1000 L"), display_unit="L")
 
     def volume(self) -> ca.SX:
         return self.V
@@ -163,13 +163,13 @@ class Hose(PartialCompressibleVolume):
     """
 
     di = Parameter(0.0318, "m", "inner diameter", min=0.0, min_inclusive=False,
-                   typical=("1 mm", "300 mm"))
+                   typical=("1 mm", "300 mm"), display_unit="mm")
     Do = Parameter(0.0498, "m", "outer diameter", min=0.0, min_inclusive=False,
-                   typical=("1 mm", "300 mm"))
+                   typical=("1 mm", "300 mm"), display_unit="mm")
     length = Parameter(2.7432, "m", "length", min=0.0, min_inclusive=False,
                        typical=("1 cm", "200 m"))
     E = Parameter(5.9e9, "Pa", "Young's modulus of the hose wall", min=0.0, min_inclusive=False,
-                  typical=_MODULI)
+                  typical=_MODULI, display_unit="MPa")
     nu = Parameter(0.47, "1", "Poisson's ratio of the hose wall", min=0.0, max=0.5)
     rated_pressure, peak_pressure = _pressure_ratings("hose")
     # Both ends are at the one hose pressure: with one connected the other is a closed end.
@@ -187,13 +187,13 @@ class Hose(PartialCompressibleVolume):
         p = self.storage(self.port_a.q + self.port_b.q)
         self.equations(self.port_a.p == p, self.port_b.p == p)
         self.rate("p", high=self.rating("peak_pressure"),
-                  rating=f"peak pressure rating of {self.describe()}")
+                  rating=f"peak pressure rating of {self.label()}")
 
     def check(self) -> None:
         Do, di = self.parameter_value("Do"), self.parameter_value("di")
         if Do <= di:
             raise ParameterError(
-                f"{self.describe()}: parameter 'Do' = {Do!r} [m] must exceed parameter "
+                f"{self.label()}: parameter 'Do' = {Do!r} [m] must exceed parameter "
                 f"'di' = {di!r} [m] (outer diameter larger than inner diameter)")
 
 
@@ -245,12 +245,12 @@ class Orifice(PartialFlowElement):
     """
 
     area = Parameter(math.pi * 0.0025**2, "m2", "opening area", min=0.0, min_inclusive=False,
-                     typical=("0.001 mm2", "10000 mm2"))
+                     typical=("0.001 mm2", "10000 mm2"), display_unit="mm2")
     discharge_coefficient = Parameter(0.61, "1", "discharge coefficient", min=0.0, max=1.0,
                                       min_inclusive=False)
     density = Parameter(870.0, "kg/m3", "oil density", min=0.0, min_inclusive=False)
     laminar_drop = Parameter(1.0e4, "Pa", "pressure drop below which the flow is laminar",
-                             min=0.0, min_inclusive=False)
+                             min=0.0, min_inclusive=False, display_unit="bar")
 
     def build(self) -> None:
         super().build()
@@ -292,13 +292,14 @@ class ReliefValve(PartialFlowElement):
     """
 
     cracking_pressure = Parameter(35.0e6, "Pa", "cracking pressure", min=0.0,
-                                  typical=_WORKING_PRESSURES)
+                                  typical=_WORKING_PRESSURES, display_unit="bar")
     rated_flow = Parameter(_THESIS_MAX_FLOW, "m3/s", "flow at full opening",
-                           min=0.0, min_inclusive=False, typical=("0.1 L/min", "5000 L/min"))
+                           min=0.0, min_inclusive=False, typical=("0.1 L/min", "5000 L/min"),
+                           display_unit="L/min")
     pressure_override = Parameter(1.0e6, "Pa", "pressure rise above cracking at rated flow",
-                                  min=0.0, min_inclusive=False)
+                                  min=0.0, min_inclusive=False, display_unit="bar")
     transition_width = Parameter(1.0e5, "Pa", "width of the rounded opening",
-                                 min=0.0, min_inclusive=False)
+                                 min=0.0, min_inclusive=False, display_unit="bar")
     rated_pressure, peak_pressure = _pressure_ratings("valve")
 
     def build(self) -> None:
@@ -329,11 +330,11 @@ class CheckValve(ReliefValve):
     """
 
     cracking_pressure = Parameter(0.03e6, "Pa", "cracking pressure", min=0.0,
-                                  typical=("0.01 bar", "20 bar"))
+                                  typical=("0.01 bar", "20 bar"), display_unit="bar")
     pressure_override = Parameter(0.05e6, "Pa", "pressure rise above cracking at rated flow",
-                                  min=0.0, min_inclusive=False)
+                                  min=0.0, min_inclusive=False, display_unit="bar")
     transition_width = Parameter(1.0e4, "Pa", "width of the rounded opening",
-                                 min=0.0, min_inclusive=False)
+                                 min=0.0, min_inclusive=False, display_unit="bar")
 
 
 class PressureSource(Component):
@@ -349,7 +350,8 @@ class PressureSource(Component):
         port.p = pressure
     """
 
-    pressure = Parameter(0.0, "Pa", "gauge pressure", typical=("0.1 bar", "2000 bar"))
+    pressure = Parameter(0.0, "Pa", "gauge pressure", typical=("0.1 bar", "2000 bar"),
+                         display_unit="bar")
 
     def build(self) -> None:
         self.port = HydraulicPort("pressure port")

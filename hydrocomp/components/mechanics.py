@@ -44,7 +44,7 @@ class Inertia(PartialTwoFlanges):
     def build(self) -> None:
         super().build()
         w = self.variable("w", start=self.w_start, unit="rad/s", description="angular speed",
-                          nominal=100.0)
+                          nominal=100.0, display_unit="rpm")
         self.equations(
             self.flange_a.w == w,
             self.flange_b.w == w,
@@ -161,7 +161,7 @@ class AngleSensor(Component):
 
     def build(self) -> None:
         self.flange = Flange("measured flange")
-        phi = self.variable("phi", start=0.0, unit="rad", description="angle")
+        phi = self.variable("phi", start=0.0, unit="rad", description="angle", display_unit="deg")
         self.equations(self.flange.tau == 0, der(phi) == self.flange.w)
         self.output("angle", phi, unit="rad", description="angle")
 

@@ -74,7 +74,7 @@ class SpeedSource(PartialSource):
     # typical: an assumption, prime movers of hydrostatic drives turn below 6000 rpm; a bare
     # 2000 [rad/s] (19,099 rpm) is then taken for a slip from "2000 rpm".
     speed = Parameter(2000 * math.pi / 30, "rad/s", "prescribed speed",
-                      typical=("-6000 rpm", "6000 rpm"))
+                      typical=("-6000 rpm", "6000 rpm"), display_unit="rpm")
 
     def build(self) -> None:
         self.flange = Flange("driven flange")
@@ -124,7 +124,8 @@ class FlowSource(PartialSource):
     """
 
     flow = Parameter(0.0, "m3/s", "delivered volume flow",
-                     typical=("-5000 L/min", "5000 L/min"))  # an assumption, for unit slips
+                     typical=("-5000 L/min", "5000 L/min"),  # an assumption, for unit slips
+                     display_unit="L/min")
 
     def build(self) -> None:
         self.port = HydraulicPort("delivery port")

@@ -290,7 +290,7 @@ class FMUComponent(Component):
         alias = self.fmu.aliases.get(name)
         if alias is not None and alias.alias_of in self._ports:
             return self._ports[alias.alias_of]
-        raise KeyError(f"{self.describe()} has no port {name!r}; its ports are "
+        raise KeyError(f"{self.label()} has no port {name!r}; its ports are "
                        f"{sorted(self._ports)}")
 
     def close(self) -> None:

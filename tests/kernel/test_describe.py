@@ -22,8 +22,60 @@ def test_describe_lists_ports_parameters_signals_and_variables():
                  "swash_fraction  1     [0, 1]", "loss_power       W     [0, inf]",
                  "volumetric_efficiency"):
         assert line in text, line
-    # On an instance, describe() stays the one-line label used in messages.
-    assert VariableDisplacementPump("pump").describe() == "VariableDisplacementPump 'pump'"
+    # On an instance, the one-line label used in messages is label().
+    assert VariableDisplacementPump("pump").label() == "VariableDisplacementPump 'pump'"
+
+
+def _row(text: str, section: str, name: str) -> list[str]:
+    """The cells (split on blanks) of the row `name` in the `section` of a describe table."""
+    lines = text.splitlines()
+    start = lines.index(section)
+    return next(line.split() for line in lines[start + 3:] if line.split()[0] == name)
+
+
+def test_describe_shows_display_units_beside_si():
+    # 140 cm3/rev given in SI: 140e-6 m3 per revolution of 2 pi rad.
+    pump = VariableDisplacementPump("pump", displacement=140e-6 / (2 * math.pi))
+    row = _row(pump.describe(), "parameters", "displacement")
+    assert row[:3] == ["displacement", "140", "cm3/rev"]
+    assert float(row[3]) == pytest.approx(140e-6 / (2 * math.pi), rel=1e-5)
+    assert row[4] == "m3/rad"
+    # The swash angle's range (0, pi/2) rad is shown in degrees: (0, 90).
+    assert "(0, 90)" in pump.describe()
+    # The rated pressure 35 MPa is 350 bar (1 bar = 1e5 Pa).
+    assert _row(pump.describe(), "ratings (monitored, not parameters)",
+                "rated_pressure")[1:3] == ["350", "bar"]
+
+
+def test_describe_on_an_instance_shows_its_values():
+    default = _row(VariableDisplacementPump.describe(), "parameters", "viscosity")
+    assert default[:3] == ["viscosity", "18", "mPa.s"]  # the default 0.018 Pa.s
+    pump = VariableDisplacementPump("pump", displacement="100 cm3/rev", viscosity=0.046)
+    text = pump.describe()
+    assert text.splitlines()[0].startswith("VariableDisplacementPump 'pump': ")
+    assert _row(text, "parameters", "viscosity")[:3] == ["viscosity", "46", "mPa.s"]
+    assert _row(text, "parameters", "displacement")[:3] == ["displacement", "100", "cm3/rev"]
+    assert _row(text, "parameters", "displacement")[0:2] != default[0:2]
+    assert "<pre>" in pump._repr_html_() and "46" in pump._repr_html_()
+
+
+def test_a_composite_lists_its_parts_and_values():
+    from hydrocomp import System
+    from hydrocomp.components import SpeedSource
+
+    system = System("rig", [SpeedSource("drive", speed="1500 rpm"),
+                            VariableDisplacementPump("pump")])
+    text = system.describe()
+    assert text.splitlines()[0].startswith("System 'rig': A composition of components")
+    assert _row(text, "parts", "drive")[1] == "SpeedSource"
+    assert _row(system.drive.describe(), "parameters", "speed")[1:3] == ["1500", "rpm"]
+
+
+def test_a_display_unit_of_another_dimension_is_refused():
+    from hydrocomp import Parameter
+
+    with pytest.raises(UnitError, match=r"display unit \[rpm\] cannot show \[Pa\]"):
+        Parameter(1.0, "Pa", "gauge pressure", display_unit="rpm")
 
 
 def test_parameter_repr_is_readable():
