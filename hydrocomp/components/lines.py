@@ -23,8 +23,8 @@ from .utils import (
 
 #: A hose or a valve is taken as rated for the circuit it is in. An assumption: the thesis
 #: rates neither; its circuit's maximum pressure is "Max Pressure 35 MPa" (Appendix).
-CIRCUIT_RATING_SOURCE = ('assumption: rated for the circuit\'s maximum pressure, thesis '
-                         'Appendix (parameter table): "Max Pressure 35 MPa"')
+CIRCUIT_RATING_SOURCE = ('assumption: rated for the circuit\'s maximum pressure, the '
+                         'thesis\'s parameter table: "Max Pressure 35 MPa" (appendix)')
 
 #: Typical ranges (assumptions) that catch a bare pressure typed in bar or MPa.
 _WORKING_PRESSURES = ("1 bar", "2000 bar")
@@ -202,7 +202,7 @@ class LaminarLeakage(PartialFlowElement):
 
     # Parameters
     - `K` [m^3/(s Pa)]: leakage coefficient, >= 0. Default 1.33e-11, the **reconstruction**
-      of the thesis's "Leakage 10 %": 10 % of the maximum flow (280 L/min) leaks at the
+      of the thesis's "Leakage 10%" (appendix): 10 % of the maximum flow (280 L/min) leaks at the
       maximum pressure (35 MPa).
 
     # Ports

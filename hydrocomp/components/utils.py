@@ -31,13 +31,13 @@ Scalar = Union[float, np.ndarray, ca.SX, ca.MX, ca.DM]
 
 _CASADI_TYPES = (ca.SX, ca.MX, ca.DM)
 
-#: The circuit's maximum pressure, thesis Appendix (parameter table): "Max Pressure 35 MPa".
+#: The circuit's maximum pressure, the thesis's parameter table: "Max Pressure 35 MPa" (appendix).
 #: Read here as the rated (continuous) pressure of its machines, hose and valves.
 THESIS_MAX_PRESSURE = "35 MPa"
 #: Peak (intermittent) pressure rating. Assumption: the thesis gives none; axial-piston
 #: datasheets put the peak some 10-15 % above the rated pressure (40 MPa = 8/7 of 35 MPa).
 ASSUMED_PEAK_PRESSURE = "40 MPa"
-RATED_PRESSURE_SOURCE = ('thesis, Appendix (parameter table): "Max Pressure 35 MPa", the '
+RATED_PRESSURE_SOURCE = ('thesis, parameter table: "Max Pressure 35 MPa" (appendix), the '
                          'circuit\'s maximum pressure read as the rated pressure')
 PEAK_PRESSURE_SOURCE = ("assumption: the thesis gives no peak rating; axial-piston datasheets "
                         "put it some 10-15 % above the rated pressure (8/7 of 35 MPa)")

@@ -85,8 +85,8 @@ class OperatingRange:
     Defaults: the thesis's robust velocity range (600-1400 rpm at the motor), the load torque
     range of its Fig 7 (0-200 N m at the motor shaft), oil at 40-80 C around the thesis's
     60 C (viscosity 0.042-0.0094 Pa s, efficiencies through the loss law) and the motor
-    displacement within 10 % of its maximum: the "partial range of varying parameters" the
-    thesis designed for. The variable motor's optimal table commands down to about 10 %
+    displacement within 10 % of its maximum: the "partial range of varying parameters" (sec 5.4)
+    the thesis designed for. The variable motor's optimal table commands down to about 10 %
     displacement at low speed and torque; a single controller cannot cover that (the
     multiplicative error exceeds one at low frequency), as the thesis also found.
     """

@@ -82,8 +82,8 @@ def frequency_response(sys: Any, omega: np.ndarray) -> np.ndarray:
 def shift_integrators(sys: Any, shift: float = 1e-3, tol: float = 1e-9) -> control.StateSpace:
     """Replace each factor 1/s of `sys` by 1/(s + `shift`) [rad/s]: ``G(s) s/(s + shift)``
     per pole at the origin, the cancelling pole and zero at s = 0 then removed by
-    `control.minreal` (thesis 4.4: "a constant of 0.001 was added to the nominal plant" for
-    position control, whose integrator otherwise puts a pole on the jw-axis of the
+    `control.minreal` (the thesis: "a constant of 0.001 was added to the nominal plant"
+    (sec 4.4) for position control, whose integrator otherwise puts a pole on the jw-axis of the
     generalized plant). Above the shift the response is unchanged to within shift/w.
 
     Raises:
