@@ -97,8 +97,9 @@ class PartialMachine(Component):
     rated_speed = Rating(
         "3000 rpm", "rad/s", "rated shaft speed",
         source='assumption: the thesis rates no speed; it runs the pump at "Pump Speed 2000 '
-               'RPM" (Table 9; its Appendix lists "Pump Speed 1800 RPM"), and 3000 rpm is of '
-               "the order of axial-piston units of 140 cm3/rev, above the cycle's 2000 rpm",
+               'RPM" (Table 9), its parameter table lists "Pump Speed 1800 RPM" (appendix), '
+               "and 3000 rpm is of the order of axial-piston units of 140 cm3/rev, above the "
+               "cycle's 2000 rpm",
         typical=("100 rpm", "20000 rpm"))
 
     default_efficiency: EfficiencyLaw = THESIS_PUMP_LAW
