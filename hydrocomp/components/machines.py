@@ -83,24 +83,28 @@ class PartialMachine(Component):
     # catch a bare number typed in another unit; they are no valid range.
     displacement = Parameter(THESIS_DISPLACEMENT, "m3/rad", "maximum displacement",
                              min=0.0, min_inclusive=False,
-                             typical=("0.1 cm3/rev", "10000 cm3/rev"))
+                             typical=("0.1 cm3/rev", "10000 cm3/rev"), display_unit="cm3/rev")
     max_swash_angle = Parameter(math.radians(17.0), "rad", "swash angle at full displacement",
                                 min=0.0, max=math.pi / 2, min_inclusive=False,
-                                max_inclusive=False, typical=("2 deg", "45 deg"))
+                                max_inclusive=False, typical=("2 deg", "45 deg"),
+                                display_unit="deg")
     viscosity = Parameter(0.018, "Pa.s", "dynamic viscosity of the oil",
-                          min=0.0, min_inclusive=False, typical=("0.5 cP", "2000 cP"))
+                          min=0.0, min_inclusive=False, typical=("0.5 cP", "2000 cP"),
+                          display_unit="mPa.s")
 
     rated_pressure = Rating(THESIS_MAX_PRESSURE, "Pa", "rated (continuous) pressure",
-                            source=RATED_PRESSURE_SOURCE, typical=("1 bar", "2000 bar"))
+                            source=RATED_PRESSURE_SOURCE, typical=("1 bar", "2000 bar"),
+                            display_unit="bar")
     peak_pressure = Rating(ASSUMED_PEAK_PRESSURE, "Pa", "peak (intermittent) pressure",
-                           source=PEAK_PRESSURE_SOURCE, typical=("1 bar", "2000 bar"))
+                           source=PEAK_PRESSURE_SOURCE, typical=("1 bar", "2000 bar"),
+                           display_unit="bar")
     rated_speed = Rating(
         "3000 rpm", "rad/s", "rated shaft speed",
         source='assumption: the thesis rates no speed; it runs the pump at "Pump Speed 2000 '
                'RPM" (Table 9), its parameter table lists "Pump Speed 1800 RPM" (appendix), '
                "and 3000 rpm is of the order of axial-piston units of 140 cm3/rev, above the "
                "cycle's 2000 rpm",
-        typical=("100 rpm", "20000 rpm"))
+        typical=("100 rpm", "20000 rpm"), display_unit="rpm")
 
     default_efficiency: EfficiencyLaw = THESIS_PUMP_LAW
 
@@ -131,13 +135,13 @@ class PartialMachine(Component):
         self.x = self.swash_fraction_signal()
         self.w = self.flange.w
         self.dp = self.variable("dp", unit="Pa", description="pressure difference in the "
-                                "direction of work", nominal=1.0e7)
+                                "direction of work", nominal=1.0e7, display_unit="bar")
         self.q = self.variable("q", unit="m3/s", description="flow from port_a to port_b",
-                               nominal=1.0e-3)
+                               nominal=1.0e-3, display_unit="L/min")
         self.torque = self.variable("torque", unit="N.m", description="shaft torque",
                                     nominal=100.0)
         self.leakage = self.variable("leakage", unit="m3/s", description="leakage flow",
-                                     nominal=1.0e-4)
+                                     nominal=1.0e-4, display_unit="L/min")
         self.friction_torque = self.variable("friction_torque", unit="N.m",
                                              description="friction torque", nominal=10.0)
         self.eta_v = self.variable("volumetric_efficiency", unit="1", start=1.0,
@@ -161,7 +165,7 @@ class PartialMachine(Component):
         """The operating envelope of the ratings: both port pressures up to the peak pressure,
         the shaft speed within +-rated_speed (either port may be the high-pressure one in a
         closed circuit, and the shaft may turn either way)."""
-        label = f"of {self.describe()}"
+        label = f"of {self.label()}"
         for port in ("port_a", "port_b"):
             self.rate(f"{port}.p", high=self.rating("peak_pressure"),
                       rating=f"peak pressure rating {label}")
