@@ -447,14 +447,21 @@ def check_quotation(thesis: Thesis, quote: str, paren: str | None,
 
 _SENTENCE_END = re.compile(r"(?:[.!?]\s|\n\s*\n)")
 _NAMES_THESIS = re.compile(r"\bthesis\b|\bCoombs\b", re.IGNORECASE)
+_NAMES_LOCATION = re.compile(r"(?:\bsecs?\.?|\bsections?|§|\bTables?|\bFigs?\.?|\bFigures?)\s*\d",
+                             re.IGNORECASE)
+# Another document's sections (the FMI standard's) are no thesis locations.
+_NAMES_OTHER = re.compile(r"\bFMI\b|\bstandard\b|\bspecification\b|\bRFC\b")
 
 
 def _attributed(text: str, start: int) -> bool:
-    """Whether the sentence that a quotation at ``start`` stands in names the thesis."""
+    """Whether the sentence that a quotation at ``start`` stands in names the thesis or one of
+    its sections, tables or figures before the quotation."""
     before = text[max(0, start - 400):start]
     ends = list(_SENTENCE_END.finditer(before))
     sentence = before[ends[-1].end():] if ends else before
-    return bool(_NAMES_THESIS.search(sentence))
+    if _NAMES_THESIS.search(sentence):
+        return True
+    return bool(_NAMES_LOCATION.search(sentence)) and not _NAMES_OTHER.search(sentence)
 
 
 def check_chunks(thesis: Thesis, chunks: list[Chunk]) -> tuple[list[Problem], int]:
