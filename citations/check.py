@@ -357,10 +357,11 @@ def chunks_of(path: str, source: str) -> list[Chunk]:
 
 
 # A quotation: the nearest pair of double quotes (straight or curly), then optionally the
-# parenthetical right after it.
+# parenthetical right after it; a parenthetical holding a quotation is not consumed with the
+# one before it, so that its own quotation is checked.
 _QUOTATION = re.compile(
     r"(?P<open>[\"“])(?P<quote>[^\"“”]+?)(?P<close>[\"”])"
-    r"(?P<cite>[ \t]*\n?[ \t]*\((?P<paren>[^()]*(?:\([^()]*\)[^()]*)*)\))?"
+    r"(?P<cite>[ \t]*\n?[ \t]*\((?P<paren>[^()\"“”]*(?:\([^()\"“”]*\)[^()\"“”]*)*)\))?"
 )
 
 

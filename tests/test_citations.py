@@ -193,12 +193,15 @@ def test_a_location_before_the_quotation_is_no_citation(tmp_path: Path) -> None:
     (tmp_path / "page.md").write_text(
         'As sec 2.2 puts it, "Neither motor reached".\n'             # line 1: in 2.2, uncited
         'The FMI standard, section 2.1: "the call is ignored".\n'    # another document's
-        'The standard\'s words "the call is ignored" (FMI 2.0, section 2.1.8).\n',
+        'The standard\'s words "the call is ignored" (FMI 2.0, section 2.1.8).\n'
+        # Line 4: a quotation inside the parenthetical after another one is still checked.
+        'A "mode" (the thesis\'s table is "Both motors fail to reach", sec 2.1) or not.\n',
         encoding="utf-8")
     problems, cited = check.check_paths(check.load_thesis(EXCERPT), [str(tmp_path)])
     assert cited == 0
     assert [(p.line, p.what) for p in problems] == [
-        (1, "given as the thesis's words without a citation (in sec 2.2)")]
+        (1, "given as the thesis's words without a citation (in sec 2.2)"),
+        (4, "the thesis's text (sec 2.1) without a citation")]
 
 
 def test_command_line_exit_status_and_report(tmp_path: Path) -> None:
