@@ -352,7 +352,7 @@ class SwingCase:
     params: SwingParameters = field(default_factory=SwingParameters)
     cycle: WorkCycle | None = None
     #: Torque that indexes the displacement table: "motor" (the motor's own torque through a
-    #: 0.2 s filter, as the thesis's table is "based on motor speed and torque", sec 3.6) or
+    #: 0.2 s filter, as the thesis's table is "based on motor speed and torque" (sec 3.6)) or
     #: "load" (the measured load torque, the table's steady-state meaning).
     schedule_torque: str = "motor"
 
