@@ -32,6 +32,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                     "signal; non-zero exit when a tolerance is exceeded"),
     "sweep": ("hydrocomp.studies.cli", "run a design study (parameter sweep, Monte Carlo) "
               "from a TOML file, serially, on a process pool or on Dask"),
+    "reconcile": ("hydrocomp.library.reconciliation", "the reconstruction's unknowns as "
+                  "factors: Sobol indices of Tables 10-11 and a calibration against them"),
     "robust": ("hydrocomp.library.robust_study", "robust control: uncertainty weights, H-infinity "
                "synthesis, mu analysis, the robust controller in the work cycle"),
 }

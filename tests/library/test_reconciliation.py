@@ -1,0 +1,143 @@
+"""The reconciliation study's parts: the phased cycle against the shipped one, the factor
+sampling, Saltelli's estimator on a function with known Sobol indices, and one reading
+against the study's own route."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from hydrocomp.library.excavator import SwingCase, work_cycle
+from hydrocomp.library.reconciliation import (
+    FACTORS,
+    RESULTS,
+    THESIS,
+    Unknown,
+    _to_point,
+    defaults,
+    evaluate_point,
+    factor_table,
+    phased_cycle,
+    reach,
+    sobol_sensitivity,
+)
+from hydrocomp.library.swing_study import run_case
+from hydrocomp.studies.design import Factor
+
+
+def test_the_phased_cycle_at_its_defaults_is_the_shipped_cycle():
+    built, shipped = phased_cycle(), work_cycle()
+    t = np.linspace(0.0, 160.0, 16001)
+    assert built.duration == shipped.duration == 160.0
+    assert np.array_equal(built.speed(t), shipped.speed(t))
+    assert np.array_equal(built.load_torque(t), shipped.load_torque(t))
+
+
+def test_a_phased_cycle_has_its_phases_speeds_and_loads():
+    c = phased_cycle(slow_speed_rpm=400, fast_speed_rpm=1600, slow_s=30, fast_s=10,
+                     ramp_s=2, carry_load_Nm=150, empty_load_Nm=0, load_lead_s=0, rounds=1)
+    rpm = 30 / math.pi
+    # Slow until 29 s, ramp 29-31 s, fast until 39 s, ramp 39-41 s, slow 41-70 s, ...
+    assert c.duration == 80.0
+    assert c.speed(10.0) * rpm == pytest.approx(400)
+    assert c.speed(30.0) * rpm == pytest.approx(1000)  # mid-ramp: the mean of both speeds
+    assert c.speed(35.0) * rpm == pytest.approx(1600)
+    assert c.speed(60.0) * rpm == pytest.approx(400)
+    # Carried over the first half round [0, 40) s, empty over the second.
+    assert c.load_torque(39.9) == 150 and c.load_torque(40.1) == 0
+
+
+def test_a_phased_cycle_refuses_a_ramp_longer_than_a_phase():
+    with pytest.raises(ValueError, match="ramp_s = 12"):
+        phased_cycle(fast_s=10, ramp_s=12)
+
+
+def test_a_uniform_sample_maps_onto_ranges_and_levels():
+    point = _to_point(np.array([0.0, 0.5, 0.49, 0.5, 0.99, 0.25, 1.0, 0.6, 0.7]), FACTORS)
+    assert point["slow_speed_rpm"] == 300.0  # the low end of 300 .. 800 rpm
+    assert point["fast_speed_rpm"] == 1750.0  # halfway in 1500 .. 2000 rpm
+    assert point["drag_cutoff"] == 1 / 140  # 0.6 lies in the second of two slots
+    assert point["e_out"] == "load_work"  # 0.7 lies in the third of three slots
+    assert point["loss_limit"] == pytest.approx(0.95)
+
+
+def test_every_factor_has_a_basis_and_a_default_in_its_range():
+    table = factor_table()
+    assert list(table["factor"]) == [u.factor.name for u in FACTORS]
+    for u in FACTORS:
+        assert u.basis and ("(sec " in u.basis or "library's assumption" in u.basis)
+        f = u.factor
+        assert u.default in f.levels if f.levels is not None else f.low <= u.default <= f.high
+
+
+def test_saltelli_estimator_recovers_the_ishigami_indices():
+    # Ishigami, Y = sin x1 + a sin^2 x2 + b x3^4 sin x1 on [-pi, pi]^3 (Saltelli et al.,
+    # Global Sensitivity Analysis, 2008, sec 4.8): the partial variances in closed form.
+    a, b = 7.0, 0.1
+    v1 = 0.5 * (1 + b * math.pi**4 / 5) ** 2
+    v2 = a**2 / 8
+    v13 = b**2 * math.pi**8 * (1 / 18 - 1 / 50)
+    v = v1 + v2 + v13
+    factors = [Unknown(Factor(f"x{k}", low=-math.pi, high=math.pi), 0.0, "a test function")
+               for k in (1, 2, 3)]
+
+    def batch(rows):
+        return [{"y": math.sin(r["x1"]) + a * math.sin(r["x2"]) ** 2
+                 + b * r["x3"] ** 4 * math.sin(r["x1"])} for r in rows]
+
+    res, batches = sobol_sensitivity(batch, factors, 2048, ["y"], seed=3)
+    # Saltelli's estimator at n = 2048 is within a few hundredths of the exact indices
+    # (its Monte Carlo error decays as 1/sqrt(n)); 0.05 keeps the test off that noise.
+    assert np.allclose(res.first_order, [v1 / v, v2 / v, 0.0], atol=0.05)
+    assert np.allclose(res.total_order, [(v1 + v13) / v, v2 / v, v13 / v], atol=0.05)
+    # A, B and the three AB matrices: n (d + 2) evaluations in three batches.
+    assert [len(rows) for rows, _ in batches] == [2048, 2048, 3 * 2048]
+
+
+def test_reach_says_which_thesis_figures_lie_inside_the_sampled_range():
+    points = pd.DataFrame([{**{r: THESIS[r] - 1.0 for r in RESULTS}},
+                           {**{r: THESIS[r] + 1.0 for r in RESULTS}, "velocity_fixed": 0.0}])
+    table = reach(points).set_index("result")
+    assert not table.loc["velocity_fixed", "reached"]  # 0 and thesis - 1 lie below it
+    assert table.loc["position_fixed", "reached"]
+
+
+def test_one_reading_at_the_defaults_gives_the_study_own_figures():
+    # The study's route (phased cycle, evaluate_point) against swing_study.run_case on the
+    # shipped cycle file, both at rtol 1e-7: the same cycle and model by two routes.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        values = evaluate_point(None, defaults())
+        for control in ("velocity", "position"):
+            for motor in ("fixed", "variable"):
+                summary, _ = run_case(SwingCase(control, motor, cycle=work_cycle()))
+                # The two routes differ only in where the integrator restarts (the shipped
+                # file repeats rows at the load steps), far below 1e-3 percentage points.
+                assert values[f"{control}_{motor}"] == pytest.approx(
+                    100 * summary["cumulative_efficiency"], abs=1e-3)
+
+
+@pytest.mark.slow
+def test_the_reconcile_command_writes_its_tables_and_report(tmp_path):
+    from hydrocomp.cli import main
+
+    out = tmp_path / "r"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["reconcile", "--n", "2", "--max-nfev", "2", "--executor", "serial",
+                     "--out", str(out)]) == 0
+    readings = pd.read_csv(out / "readings.csv")
+    # Saltelli's design: n (d + 2) readings, d = 9 factors.
+    assert len(readings) == 2 * (len(FACTORS) + 2)
+    report = (out / "reconciliation.md").read_text()
+    for r in RESULTS:
+        lo, hi = readings[r].min(), readings[r].max()
+        reached = "True" if lo <= THESIS[r] <= hi else "False"
+        assert f"| {r} |" in report and reached in report
+    tables = pd.read_csv(out / "tables.csv", index_col=0)
+    assert list(tables.index) == list(RESULTS)
+    assert (out / "sobol_total_order.png").stat().st_size > 10_000
