@@ -184,9 +184,14 @@ class SwingCase:
 
     def error(self, t: np.ndarray, columns: dict[str, np.ndarray]) -> float:
         """max over the states of max_t |x - x_ref| / max_t |x_ref| on the reference grid."""
-        ref = self.reference
-        return max(float(np.max(np.abs(np.interp(ref.t, t, columns[n]) - ref[n]))
-                         / np.max(np.abs(ref[n]))) for n in self.states)
+        return relative_error(self.reference, self.states, t, columns)
+
+
+def relative_error(ref: Any, states: list[str], t: np.ndarray,
+                   columns: dict[str, np.ndarray]) -> float:
+    """max over `states` of max_t |x - x_ref| / max_t |x_ref| on the reference's grid."""
+    return max(float(np.max(np.abs(np.interp(ref.t, t, columns[n]) - ref[n]))
+                     / np.max(np.abs(ref[n]))) for n in states)
 
 
 def _swing_row(case: SwingCase, variant: str, version: str, path: Path, rtol: float,
@@ -246,6 +251,62 @@ def rows(quick: bool = False) -> list[dict[str, Any]]:
     return out
 
 
+SWEEP_DT = (0.005, 0.008, 0.01, 0.0125, 0.02)
+SWEEP_RTOL = (1e-7, 1e-8, 1e-9)
+
+
+def swing_sweep() -> list[dict[str, Any]]:
+    """The imported swing plant (FMI 2.0, as exported) against FMPy across output intervals
+    and tolerances: the errors only, so that one tolerance's comparison is not read off a
+    single grid. Each reference is native CVODES at rtol 1e-12 on the same grid."""
+    case = SwingCase()
+    t_end = RUNS["swing"][0]
+    out = []
+    with tempfile.TemporaryDirectory() as folder:
+        path = case.fmus("2.0", Path(folder))["as exported"]
+        system = System("s")
+        component = system.add(FMUComponent("f", path))
+        inputs = {f"f.{n}": v for n, v in SWING_INPUTS.items()}
+        signal = np.array([(0.0, *SWING_INPUTS.values()), (t_end, *SWING_INPUTS.values())],
+                          dtype=[("time", float)] + [(n, float) for n in SWING_INPUTS])
+        try:
+            for dt in SWEEP_DT:
+                ref = simulate(case.model, t_end, dt=dt, inputs=SWING_INPUTS, rtol=1e-12,
+                               atol=1e-12, solver="cvodes")
+
+                for rtol in SWEEP_RTOL:
+                    res = simulate(system, t_end, dt=dt, rtol=rtol, atol=rtol, inputs=inputs)
+                    theirs = fmpy.simulate_fmu(str(path), stop_time=t_end, output_interval=dt,
+                                               fmi_type="ModelExchange",
+                                               relative_tolerance=rtol, input=signal,
+                                               output=case.states)
+                    out.append({"dt": dt, "rtol": rtol,
+                                "hydrocomp_error": relative_error(
+                                    ref, case.states, res.t,
+                                    {n: res[f"f.{n}"] for n in case.states}),
+                                "fmpy_error": relative_error(
+                                    ref, case.states, theirs["time"],
+                                    {n: theirs[n] for n in case.states})})
+        finally:
+            component.close()
+    return out
+
+
+def sweep_markdown() -> list[str]:
+    """`swing_sweep` as a Markdown table: per rtol, the error ratio on each output grid."""
+    rows = swing_sweep()
+    lines = ["", "The imported swing plant (FMI 2.0, as exported) on five output grids: error "
+             "of hydrocomp over error of FMPy (below 1: hydrocomp the more exact), same "
+             "tolerances and references as above.", "",
+             "| rtol | " + " | ".join(f"dt {dt:g} s" for dt in SWEEP_DT) + " |",
+             "|---|" + "---|" * len(SWEEP_DT)]
+    for rtol in SWEEP_RTOL:
+        cells = [r["hydrocomp_error"] / r["fmpy_error"] for dt in SWEEP_DT for r in rows
+                 if r["dt"] == dt and r["rtol"] == rtol]
+        lines.append(f"| {rtol:.0e} | " + " | ".join(f"{c:.2f}" for c in cells) + " |")
+    return lines
+
+
 def markdown(quick: bool = False) -> list[str]:
     """The figures of `rows` as a Markdown section: a heading, what is measured, a table."""
     lines = [
@@ -275,7 +336,7 @@ def markdown(quick: bool = False) -> list[str]:
         lines.append(f"| {name} | {r['fmi']} | {r['rtol']:.0e} | {r['hydrocomp_s']:.4f} | "
                      f"{r['fmpy_s']:.4f} | {r['ratio']:.2f} | {r['hydrocomp_error']:.1e} | "
                      f"{r['fmpy_error']:.1e} |")
-    return lines
+    return lines + sweep_markdown()
 
 
 def main() -> None:
