@@ -15,7 +15,12 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..errors import HydrocompError
-from ..validation import import_from_working_folder, number_type, output_file_problem
+from ..validation import (
+    DefaultsHelpFormatter,
+    import_from_working_folder,
+    number_type,
+    output_file_problem,
+)
 from .codegen import FmuExportError
 from .export import _identifier, export_fmu
 
@@ -62,7 +67,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("path", nargs="?", default=None, metavar="FMU",
                         help="FMU file (default: <model name>.fmu); or give it with -o")
     parser.add_argument("-o", "--output", help="FMU file (default: <model name>.fmu)")
-    parser.add_argument("--fmi-version", default="2.0", choices=["2.0", "3.0"])
+    parser.add_argument("--fmi-version", default="2.0", choices=["2.0", "3.0"],
+                        help="FMI standard of the FMU")
     parser.add_argument("--kind", default="me", choices=["me", "cs", "both"],
                         help="model exchange, co-simulation or both")
     parser.add_argument("--scheme", default="rosenbrock", choices=["rosenbrock", "dopri5"],
@@ -75,10 +81,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="largest internal co-simulation step [s], 0: no bound")
     parser.add_argument("--stop-time", type=number_type("--stop-time [s]", positive=True),
                         default=None,
-                        help="stop time of the default experiment [s]")
+                        help="stop time of the default experiment [s] (default: none, "
+                             "the importer chooses)")
     parser.add_argument("--start", type=parse_assignment, action="append", default=[],
                         metavar="NAME=VALUE",
                         help="start value of a state or input, or a parameter value")
+    parser.add_argument("--variable", action="append", default=[], metavar="NAME",
+                        dest="variables",
+                        help="an internal variable to expose for recording, as an FMI local "
+                             "('manifold.p'); repeat for more")
     parser.add_argument("--no-compile", action="store_true", help="write a source-only FMU")
 
 
@@ -103,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
         path = export_fmu(model, output, args.fmi_version, args.kind, scheme=args.scheme,
                           tolerance=args.tolerance, max_step=args.max_step,
                           stop_time=args.stop_time, start_values=dict(args.start),
-                          compile=not args.no_compile)
+                          variables=args.variables, compile=not args.no_compile)
     except (HydrocompError, OSError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -114,6 +125,7 @@ def run(args: argparse.Namespace) -> int:
 def export_fmu_cli(argv: Sequence[str] | None = None) -> int:
     """Parse `argv` (default: sys.argv[1:]) and run the command."""
     parser = argparse.ArgumentParser(prog="hydrocomp export-fmu",
-                                     description="Export a hydrocomp model as an FMU.")
+                                     description="Export a hydrocomp model as an FMU.",
+                                     formatter_class=DefaultsHelpFormatter)
     add_arguments(parser)
     return run(parser.parse_args(argv))

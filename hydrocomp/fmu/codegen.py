@@ -5,7 +5,8 @@ Four functions of ``(t, x, u, p)`` are generated into one C file, each named
 pointer set (see `_unguarded`):
 
 ``ode``  dx/dt.
-``out``  the outputs y.
+``out``  the outputs y, then the local variables chosen for recording
+         (`ModelEquations.locals`): the FMU reads both by value reference after the outputs.
 ``jac``  the Jacobian d(dx/dt)/dx as the nonzeros of its compressed-column pattern
          (`GeneratedCode.jacobian_pattern`) and d(dx/dt)/dt (dense), for the linearly
          implicit co-simulation integrator. Kept sparse, its code grows with the nonzeros:
@@ -22,7 +23,7 @@ from __future__ import annotations
 
 import re
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
@@ -48,11 +49,18 @@ class ModelEquations:
     p: ca.SX
     ode: ca.SX
     y: ca.SX
+    #: internal variables exposed as FMI locals (``export_fmu(variables=)``), in (t, x, u, p)
+    locals: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
 
     @property
     def sizes(self) -> tuple[int, int, int, int]:
         """(nx, nu, np, ny)."""
         return self.x.numel(), self.u.numel(), self.p.numel(), self.y.numel()
+
+    @property
+    def observed(self) -> ca.SX:
+        """The outputs, then the locals: what ``out`` computes."""
+        return ca.vertcat(self.y, self.locals)
 
 
 @dataclass
@@ -105,13 +113,15 @@ def _rows(expr: ca.SX, wrt: ca.SX) -> list[list[int]]:
 
 
 def structure(eq: ModelEquations) -> Structure:
-    """Structural dependencies of dx/dt and y on states, inputs, parameters and time."""
+    """Structural dependencies of dx/dt and y (the outputs, then the locals) on states,
+    inputs, parameters and time."""
+    y = eq.observed
     ode_t = [bool(row) for row in _rows(eq.ode, eq.t)]
-    y_t = [bool(row) for row in _rows(eq.y, eq.t)]
+    y_t = [bool(row) for row in _rows(y, eq.t)]
     return Structure(
         ode_x=_rows(eq.ode, eq.x), ode_u=_rows(eq.ode, eq.u), ode_p=_rows(eq.ode, eq.p),
         ode_t=ode_t,
-        y_x=_rows(eq.y, eq.x), y_u=_rows(eq.y, eq.u), y_p=_rows(eq.y, eq.p), y_t=y_t,
+        y_x=_rows(y, eq.x), y_u=_rows(y, eq.u), y_p=_rows(y, eq.p), y_t=y_t,
     )
 
 
@@ -143,11 +153,12 @@ def casadi_functions(eq: ModelEquations, prefix: str) -> list[ca.Function]:
     dfdt = ca.densify(_jacobian(eq.ode, eq.t))
     return [
         _function(f"{prefix}_ode", args, names, [eq.ode], ["dxdt"]),
-        _function(f"{prefix}_out", args, names, [eq.y], ["y"]),
+        _function(f"{prefix}_out", args, names, [eq.observed], ["y"]),
         _function(f"{prefix}_jac", args, names, [_jacobian(eq.ode, eq.x), dfdt],
                   ["dfdx", "dfdt"]),
         _function(f"{prefix}_sens", args, names,
-                  [_jacobian(eq.ode, eq.u), _jacobian(eq.y, eq.x), _jacobian(eq.y, eq.u)],
+                  [_jacobian(eq.ode, eq.u), _jacobian(eq.observed, eq.x),
+                   _jacobian(eq.observed, eq.u)],
                   list(BLOCKS[1:])),
     ]
 

@@ -67,6 +67,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from .codegen import (
@@ -135,8 +136,48 @@ class CompileResult:
 # the model
 
 
-def _equations(model: Any) -> ModelEquations:
-    """dx/dt and y in closed form (time tables as functions of t), checked for export."""
+def _local_expressions(model: Any, names: Sequence[str]) -> ca.SX:
+    """The chosen internal variables (``"manifold.p"``) as expressions of (t, x, u, p), with
+    the model's time tables in closed form; a name that is no variable of the model, or one
+    the FMU exposes anyway (a state, input, output or parameter), is an `FmuExportError`."""
+    import difflib
+
+    exposed = {**{n: "state" for n in model.state_names},
+               **{n: "input" for n in model.input_names},
+               **{n: "output" for n in model.output_names},
+               **{n: "parameter" for n in model.parameter_names}}
+    seen: set[str] = set()
+    exprs = []
+    for name in names:
+        if not isinstance(name, str):
+            raise FmuExportError(f"variables: the names of variables of model {model.name!r} "
+                                 f"are strings, got {name!r}")
+        if name in exposed:
+            raise FmuExportError(
+                f"variables: {name!r} is a {exposed[name]} of model {model.name!r}, which "
+                f"the FMU exposes anyway; choose internal variables only")
+        if name in seen:
+            raise FmuExportError(f"variables: {name!r} of model {model.name!r} is chosen twice")
+        if name not in model.observable_names:
+            close = difflib.get_close_matches(name, model.observable_names, n=3)
+            hint = f"; did you mean {', '.join(map(repr, close))}?" if close else ""
+            raise FmuExportError(
+                f"variables: model {model.name!r} has no variable {name!r}{hint}")
+        seen.add(name)
+        exprs.append(model.expression(name))
+    if not exprs:
+        return ca.SX(0, 1)
+    expr = ca.vertcat(*exprs)
+    tables = getattr(model, "tables", None) or []
+    if tables:
+        forms = ca.vertcat(*[tb.expression(model.t) for tb in tables])
+        expr = ca.substitute(expr, model.table_u, forms)
+    return expr
+
+
+def _equations(model: Any, local_names: Sequence[str] = ()) -> ModelEquations:
+    """dx/dt, y and the chosen locals in closed form (time tables as functions of t),
+    checked for export."""
     ode, alg, y = model.closed_form()
     nz = int(model.z.numel()) if model.z is not None else 0
     if nz > 0 or (alg is not None and alg.numel() > 0):
@@ -146,7 +187,8 @@ def _equations(model: Any) -> ModelEquations:
             f"variables ({names}) that the structural analysis could not eliminate. Give the "
             f"loop a state (e.g. a small volume or inertia) or make it explicit."
         )
-    return ModelEquations(t=model.t, x=model.x, u=model.u, p=model.p, ode=ode, y=y)
+    return ModelEquations(t=model.t, x=model.x, u=model.u, p=model.p, ode=ode, y=y,
+                          locals=_local_expressions(model, local_names))
 
 
 def _identifier(text: str) -> str:
@@ -183,7 +225,8 @@ def _derivative_unit(unit: str) -> str:
 
 
 def _variables(model: Any, eq: ModelEquations, co_simulation: bool, tolerance: float,
-               max_step: float, start_values: Mapping[str, float]) -> list[FmuVariable]:
+               max_step: float, start_values: Mapping[str, float],
+               local_names: Sequence[str] = ()) -> list[FmuVariable]:
     nx, nu, n_p, ny = eq.sizes
     names = (list(model.state_names), list(model.input_names), list(model.parameter_names),
              list(model.output_names))
@@ -219,6 +262,10 @@ def _variables(model: Any, eq: ModelEquations, co_simulation: bool, tolerance: f
             return "", "", None
         return (info.unit or "").strip(), (info.description or "").strip(), info
 
+    def shown(info: Any) -> str:
+        """The display unit of a documented variable ("" for none)."""
+        return (getattr(info, "display_unit", "") or "").strip()
+
     state_units = []
     for i, name in enumerate(names[0]):
         unit, text, info = documented(name)
@@ -228,7 +275,7 @@ def _variables(model: Any, eq: ModelEquations, co_simulation: bool, tolerance: f
             unit=unit, description=text,
             nominal=nominal if nominal is not None and nominal > 0 else None,
             min=_finite_or_none(getattr(info, "min", None)),
-            max=_finite_or_none(getattr(info, "max", None)),
+            max=_finite_or_none(getattr(info, "max", None)), display_unit=shown(info),
         ))
         state_units.append(unit)
         vr += 1
@@ -245,7 +292,7 @@ def _variables(model: Any, eq: ModelEquations, co_simulation: bool, tolerance: f
             name, vr, "input", "input", "continuous", None, start=float(starts["input"][i]),
             unit=unit, description=text,
             min=_finite_or_none(getattr(info, "min", None)),
-            max=_finite_or_none(getattr(info, "max", None)),
+            max=_finite_or_none(getattr(info, "max", None)), display_unit=shown(info),
         ))
         vr += 1
     for i, name in enumerate(names[2]):
@@ -254,7 +301,7 @@ def _variables(model: Any, eq: ModelEquations, co_simulation: bool, tolerance: f
             name, vr, "parameter", "parameter", "tunable", "exact",
             start=float(starts["parameter"][i]), unit=unit, description=text,
             min=_finite_or_none(getattr(info, "min", None)),
-            max=_finite_or_none(getattr(info, "max", None)),
+            max=_finite_or_none(getattr(info, "max", None)), display_unit=shown(info),
         ))
         vr += 1
     if co_simulation:
@@ -272,9 +319,16 @@ def _variables(model: Any, eq: ModelEquations, co_simulation: bool, tolerance: f
         ))
         vr += 2
     for name in names[3]:
-        unit, text, _ = documented(name)
+        unit, text, info = documented(name)
         variables.append(FmuVariable(name, vr, "output", "output", "continuous", "calculated",
-                                     unit=unit, description=text))
+                                     unit=unit, description=text, display_unit=shown(info)))
+        vr += 1
+    # the chosen internal variables, after the outputs: the C wrapper computes both with
+    # the generated `out` function and reads them by value reference
+    for name in local_names:
+        unit, text, info = documented(name)
+        variables.append(FmuVariable(name, vr, "local", "local", "continuous", "calculated",
+                                     unit=unit, description=text, display_unit=shown(info)))
         vr += 1
     _check_variables(model, variables)
     return variables
@@ -317,13 +371,14 @@ def _dependencies(eq: ModelEquations) -> Dependencies:
         return sorted(out)
 
     del n_p
+    ny = eq.sizes[3]  # the rows after the outputs are the locals
     return Dependencies(
         derivatives=[refs(s.ode_t[i], s.ode_x[i], s.ode_u[i], None) for i in range(nx)],
-        outputs=[refs(s.y_t[k], s.y_x[k], s.y_u[k], None) for k in range(len(s.y_t))],
+        outputs=[refs(s.y_t[k], s.y_x[k], s.y_u[k], None) for k in range(ny)],
         initial_derivatives=[refs(s.ode_t[i], s.ode_x[i], s.ode_u[i], s.ode_p[i])
                              for i in range(nx)],
-        initial_outputs=[refs(s.y_t[k], s.y_x[k], s.y_u[k], s.y_p[k])
-                         for k in range(len(s.y_t))],
+        initial_outputs=[refs(s.y_t[k], s.y_x[k], s.y_u[k], s.y_p[k]) for k in range(ny)],
+        locals=[refs(s.y_t[k], s.y_x[k], s.y_u[k], None) for k in range(ny, len(s.y_t))],
     )
 
 
@@ -366,7 +421,7 @@ def _breakpoints(model: Any) -> list[float]:
 def _config_header(interface: FmuInterface, fmi_version: str, code: GeneratedCode,
                    scheme: str, breakpoints: Sequence[float]) -> str:
     groups = {g: interface.group(g) for g in ("state", "input", "parameter", "setting",
-                                              "output")}
+                                              "output", "local")}
     identifier = interface.model_identifier
     state_magic = int(hashlib.sha256(interface.token.encode()).hexdigest()[:7], 16) | 1
     names = [_c_string(v.name) for v in interface.variables]
@@ -375,7 +430,7 @@ def _config_header(interface: FmuInterface, fmi_version: str, code: GeneratedCod
     maxima = [_c_double(v.max if v.max is not None else math.inf) for v in interface.variables]
     nominals = [_c_double(v.nominal if v.nominal is not None else 1.0) for v in groups["state"]]
     deps = interface.dependencies
-    rows = deps.derivatives + deps.outputs
+    rows = deps.derivatives + deps.outputs + deps.locals
     start_index = [0]
     for row in rows:
         start_index.append(start_index[-1] + len(row))
@@ -396,7 +451,8 @@ def _config_header(interface: FmuInterface, fmi_version: str, code: GeneratedCod
         f"#define HC_NU {len(groups['input'])}\n",
         f"#define HC_NP {len(groups['parameter'])}\n",
         f"#define HC_NS {len(groups['setting'])}\n",
-        f"#define HC_NY {len(groups['output'])}\n",
+        "/* outputs and then the chosen locals: both computed by the `out` function */\n",
+        f"#define HC_NY {len(groups['output']) + len(groups['local'])}\n",
         f"#define HC_NB {len(breakpoints)}\n",
         f"#define HC_SZ_ARG {code.sz_arg}\n",
         f"#define HC_SZ_RES {code.sz_res}\n",
@@ -417,7 +473,7 @@ def _config_header(interface: FmuInterface, fmi_version: str, code: GeneratedCod
         _c_array("double", "hc_max", maxima),
         "/* states */\n",
         _c_array("double", "hc_nominal", nominals),
-        "/* value references each derivative, then each output, depends on */\n",
+        "/* value references each derivative, then each output and local, depends on */\n",
         _c_array("int", "hc_dependency_start", [str(i) for i in start_index]),
         _c_array("unsigned", "hc_dependency_vr", flat),
         "/* time-table breakpoints: time events (model exchange), step ends (co-simulation) */\n",
@@ -486,7 +542,8 @@ def write_sources(model: Any, directory: str | os.PathLike[str], fmi_version: st
                   max_step: float = 0.0, model_identifier: str | None = None,
                   start_time: float = 0.0, stop_time: float | None = None,
                   step_size: float | None = None, description: str | None = None,
-                  start_values: Mapping[str, float] | None = None) -> FmuInterface:
+                  start_values: Mapping[str, float] | None = None,
+                  variables: Sequence[str] = ()) -> FmuInterface:
     """Write the unpacked FMU (modelDescription.xml and sources/, no binary) to `directory`.
 
     Arguments are those of `export_fmu`. Returns the interface that was written.
@@ -513,10 +570,13 @@ def write_sources(model: Any, directory: str | os.PathLike[str], fmi_version: st
         raise FmuExportError(f"step_size [s] must be finite and > 0, got {step_size!r}")
     directory = Path(directory)
     identifier = _identifier(model_identifier or model.name)
-    eq = _equations(model)
+    if isinstance(variables, str):
+        variables = [variables]
+    local_names = list(variables)
+    eq = _equations(model, local_names)
     co_simulation = kind in ("cs", "both")
     variables = _variables(model, eq, co_simulation, tolerance, max_step,
-                           dict(start_values or {}))
+                           dict(start_values or {}), local_names)
     code = generate_c(eq, identifier)
     # DOPRI5 solves no linear systems: its FMU keeps the dense path, never taken
     plan = (plan_linear_algebra(code.jacobian_pattern) if scheme == "rosenbrock" else
@@ -526,8 +586,8 @@ def write_sources(model: Any, directory: str | os.PathLike[str], fmi_version: st
     digest = hashlib.sha256()
     digest.update(code.source.encode())
     digest.update(linear.encode())
-    digest.update(repr([(v.name, v.value_reference, v.start, v.causality, v.unit)
-                        for v in variables]).encode())
+    digest.update(repr([(v.name, v.value_reference, v.start, v.causality, v.unit,
+                         v.display_unit) for v in variables]).encode())
     digest.update(f"{version}{kind}{scheme}".encode())
     for template in sorted(_TEMPLATES.glob("*.[ch]")):
         digest.update(template.read_bytes())
@@ -673,7 +733,8 @@ def export_fmu(model: Any, path: str | os.PathLike[str], fmi_version: str = "2.0
                max_step: float = 0.0, model_identifier: str | None = None,
                start_time: float = 0.0, stop_time: float | None = None,
                step_size: float | None = None, description: str | None = None,
-               start_values: Mapping[str, float] | None = None, compile: bool = True,
+               start_values: Mapping[str, float] | None = None,
+               variables: Sequence[str] = (), compile: bool = True,
                compiler: str | None = None) -> Path:
     """Export `model` as an FMU file at `path` and return the path.
 
@@ -692,12 +753,17 @@ def export_fmu(model: Any, path: str | os.PathLike[str], fmi_version: str = "2.0
         description: FMU description.
         start_values: start values of states and inputs and values of parameters, by name,
             replacing the model's (e.g. initial pressures).
+        variables: internal variables to expose for recording (``["manifold.p",
+            "drum.w"]``), as FMI variables of causality ``local`` that an importer can read
+            (``fmpy.simulate_fmu(..., output=[...])``); each is computed from the states,
+            inputs and parameters by the generated code, like the outputs.
         compile: build the binary for this platform; False gives a source-only FMU.
         compiler: C compiler command (default $CC, else cc, gcc or clang).
 
     Raises:
         FmuExportError: the model has algebraic loops, names clash, a start value is out of
-            range, no C compiler was found or compilation failed.
+            range, a chosen variable is unknown or exposed anyway, no C compiler was found or
+            compilation failed.
     """
     if not hasattr(model, "closed_form") and hasattr(model, "compile"):
         model = model.compile()
@@ -708,7 +774,8 @@ def export_fmu(model: Any, path: str | os.PathLike[str], fmi_version: str = "2.0
         write_sources(model, directory, fmi_version, kind, scheme=scheme, tolerance=tolerance,
                       max_step=max_step, model_identifier=model_identifier,
                       start_time=start_time, stop_time=stop_time, step_size=step_size,
-                      description=description, start_values=start_values)
+                      description=description, start_values=start_values,
+                      variables=variables)
         if compile:
             result = compile_binary(directory, compiler)
             if result.output:

@@ -12,7 +12,13 @@ next nu               inputs                        input / continuous / -
 next np               parameters                    parameter / tunable / exact
 next ns               integrator settings (CS)      parameter / tunable / exact
 next ny               outputs                       output / continuous / calculated
+next nl               variables chosen by the user  local / continuous / calculated
+                      (``export_fmu(variables=)``)
 ====================  ============================  =========================================
+
+A variable with a display unit (``displayUnit="bar"``) has its conversion in
+``UnitDefinitions``: ``<Unit name="Pa"><BaseUnit .../><DisplayUnit name="bar"
+factor="1e-05"/></Unit>`` (value in bar = factor * value in Pa + offset), pint's factor.
 
 Variables appear in ``ModelVariables`` in value-reference order, so the FMI 2.0 index of a
 variable is its value reference + 1.
@@ -27,7 +33,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from ..errors import UnitError
-from ..units import base_unit_exponents
+from ..units import base_unit_exponents, display_conversion
 
 #: Names of the co-simulation integrator settings exposed as tunable parameters.
 COSIM_TOLERANCE = "cosim.tolerance"
@@ -56,12 +62,14 @@ class FmuVariable:
     Attributes:
         name: FMI name (``der(x)`` for a derivative).
         value_reference: its value reference (see the module docstring for the layout).
-        group: 'time', 'state', 'derivative', 'input', 'parameter', 'setting' or 'output'.
+        group: 'time', 'state', 'derivative', 'input', 'parameter', 'setting', 'output' or
+            'local' (an internal variable chosen for recording).
         causality, variability, initial: FMI attributes (`initial` None when not given).
         start: start value, None for calculated variables.
         unit, description: documentation; an empty unit is not written.
         nominal, min, max: optional attributes (None or infinite bounds are left out).
         derivative_of: value reference of the state this variable is the derivative of.
+        display_unit: the unit values are shown in ("bar", "rpm"), "" for none.
     """
 
     name: str
@@ -77,6 +85,7 @@ class FmuVariable:
     min: float | None = None
     max: float | None = None
     derivative_of: int | None = None
+    display_unit: str = ""
 
 
 @dataclass
@@ -90,6 +99,9 @@ class Dependencies:
     outputs: list[list[int]] = field(default_factory=list)
     initial_derivatives: list[list[int]] = field(default_factory=list)
     initial_outputs: list[list[int]] = field(default_factory=list)
+    #: of the chosen local variables (not in the ModelStructure; the C wrapper's
+    #: fmi3GetVariableDependencies answers for them)
+    locals: list[list[int]] = field(default_factory=list)
 
 
 @dataclass
@@ -133,6 +145,8 @@ def _real_attributes(v: FmuVariable, fmi3: bool) -> dict[str, str]:
     attributes: dict[str, str] = {}
     if v.unit:
         attributes["unit"] = v.unit
+        if v.display_unit and v.display_unit != v.unit:
+            attributes["displayUnit"] = v.display_unit
     if v.derivative_of is not None:
         # FMI 2.0 refers to the state by its 1-based index, FMI 3.0 by value reference
         attributes["derivative"] = str(v.derivative_of if fmi3 else v.derivative_of + 1)
@@ -164,6 +178,12 @@ def _references(refs: Sequence[int], fmi3: bool) -> str:
 
 def _units(interface: FmuInterface) -> list[str]:
     return sorted({v.unit for v in interface.variables if v.unit})
+
+
+def _display_units(interface: FmuInterface, unit: str) -> list[str]:
+    """The display units that variables in `unit` are shown in, each defined once."""
+    return sorted({v.display_unit for v in interface.variables
+                   if v.unit == unit and v.display_unit and v.display_unit != unit})
 
 
 def _root(interface: FmuInterface, fmi3: bool) -> ET.Element:
@@ -226,6 +246,12 @@ def _header_elements(root: ET.Element, interface: FmuInterface) -> None:
             if factor != 1.0:
                 base["factor"] = _number(factor)
             ET.SubElement(element, "BaseUnit", base)
+            for display in _display_units(interface, unit):
+                scale, offset = display_conversion(unit, display)
+                attributes = {"name": display, "factor": _number(scale)}
+                if offset != 0.0:
+                    attributes["offset"] = _number(offset)
+                ET.SubElement(element, "DisplayUnit", attributes)
     categories = ET.SubElement(root, "LogCategories")
     for name, text in (
         ("logStatusError", "errors: calling sequence, invalid values, integration failures"),

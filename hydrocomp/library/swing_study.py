@@ -266,9 +266,12 @@ def format_table(report: dict[str, Any]) -> str:
 
 # ------------------------------------------------------------------------------ CLI hooks
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--control", choices=["velocity", "position"], default="velocity")
-    parser.add_argument("--motor", choices=["fixed", "variable"], default="fixed")
-    parser.add_argument("--out", type=Path, default=Path("out/swing"))
+    parser.add_argument("--control", choices=["velocity", "position"], default="velocity",
+                        help="the case's controller: swing speed or swing angle")
+    parser.add_argument("--motor", choices=["fixed", "variable"], default="fixed",
+                        help="the case's motor: fixed or variable displacement")
+    parser.add_argument("--out", type=Path, default=Path("out/swing"),
+                        help="folder for the case's summary.json, trajectories and plots")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -161,7 +161,7 @@ int hc_update_outputs(Instance *c)
     }
     for (i = 0; i < HC_NY; i++) {
         if (!isfinite(c->y[i])) {
-            return hc_fail(c, "output %s = %g at t = %.17g: the model equations are not defined "
+            return hc_fail(c, "%s = %g at t = %.17g: the model equations are not defined "
                               "for the current states, inputs and parameters",
                            hc_names[VR_Y + i], c->y[i], c->v.time);
         }

@@ -7,6 +7,9 @@
  *
  *   0 time | states | der(states) | inputs | parameters | integrator settings | outputs
  *
+ * where "outputs" (HC_NY of them) are the FMI outputs followed by the local variables chosen
+ * at export, all computed by the generated `out` function.
+ *
  * Every instance owns all its memory (no global mutable state), calls outside the FMI state
  * machine and non-finite values are rejected with an error status and a log message.
  *
