@@ -8,11 +8,15 @@
 | `lines`      | `Hose`, `Volume`, `LaminarLeakage`, `Orifice`, valves, `Tank`, `Plug`, sensors |
 | `mechanics`  | `Inertia`, `Damper`, `IdealGear`, `Fixed`, `FreeEnd`, mechanical sensors |
 | `sources`    | `SpeedSource`, `TorqueSource`, `FlowSource`, signal blocks               |
+| `translational` | `Mass`, `Spring`, `TranslationalDamper`, `SpringDamper`, sources, sensors |
+| `cylinders`  | `DoubleActingCylinder`                                                  |
+| `prime_movers` | `DieselEngine`, `ElectricMotor`                                       |
 | `utils`      | partial components and smoothing helpers                                |
 """
 
 from .control import PID, FirstOrder, Gain, Saturation, StateSpaceController
 from .control_tables import LookupTable2D
+from .cylinders import DoubleActingCylinder
 from .efficiency import (
     DEFAULT_REGULARIZATION,
     THESIS_MOTOR_LAW,
@@ -71,6 +75,7 @@ from .mechanics import (
     SpeedSensor,
     TorqueSensor,
 )
+from .prime_movers import DieselEngine, ElectricMotor
 from .sources import (
     Constant,
     FlowSource,
@@ -79,8 +84,23 @@ from .sources import (
     TableSource,
     TorqueSource,
 )
+from .translational import (
+    FixedPosition,
+    ForceSensor,
+    ForceSource,
+    Mass,
+    PositionSensor,
+    PositionSource,
+    Spring,
+    SpringDamper,
+    TranslationalDamper,
+    VelocitySensor,
+)
 
 __all__ = [
+    "DieselEngine", "DoubleActingCylinder", "ElectricMotor", "FixedPosition", "ForceSensor",
+    "ForceSource", "Mass", "PositionSensor", "PositionSource", "Spring", "SpringDamper",
+    "TranslationalDamper", "VelocitySensor",
     "CheckValve", "PID", "FirstOrder", "FreeEnd", "Gain", "LookupTable2D", "Plug",
     "Saturation", "StateSpaceController",
     "DEFAULT_REGULARIZATION", "MINERAL_OIL_10W", "THESIS_DISPLACEMENT", "THESIS_MOTOR_LAW",
