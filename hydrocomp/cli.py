@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 from .errors import HydrocompError
 from .monitors import PhysicalRangeWarning
-from .validation import output_folder_problem
+from .validation import DefaultsHelpFormatter, output_folder_problem
 
 # command name -> (module, help); the module provides add_arguments(parser) and run(args).
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -58,7 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
             if missing not in OPTIONAL_DEPENDENCIES and not own_module:
                 raise
             continue
-        cmd = sub.add_parser(name, help=help_text, description=help_text)
+        cmd = sub.add_parser(name, help=help_text, description=help_text,
+                             formatter_class=DefaultsHelpFormatter)
         module.add_arguments(cmd)
         cmd.set_defaults(_run=module.run)
     return parser

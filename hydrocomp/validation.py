@@ -7,6 +7,7 @@ wrong number typed by a user is refused before anything is integrated. Values wi
 
 from __future__ import annotations
 
+import argparse
 import math
 import numbers
 import tempfile
@@ -294,3 +295,23 @@ def output_file_problem(path: str | Path) -> str | None:
     if path.is_dir():
         return f"{path} is a folder; give a file name inside it"
     return _writable_folder_problem(_nearest_existing(path.parent))
+
+
+class DefaultsHelpFormatter(argparse.HelpFormatter):
+    """``--help`` with each option's default after its help text, ``(default: 0.1)``:
+    "off" for a flag, "none" for an option without a value or a repeatable one given no
+    times. A help text that already says its default (``(default: ...)``) is left as is."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if (not action.option_strings or action.default is argparse.SUPPRESS
+                or "(default" in text or "%(default)" in text):
+            return text
+        default = action.default
+        if action.nargs == 0 and default is False:
+            shown = "off"
+        elif default is None or (isinstance(default, list) and not default):
+            shown = "none"
+        else:
+            shown = str(default).replace("%", "%%")
+        return f"{text} (default: {shown})" if text else f"(default: {shown})"

@@ -300,7 +300,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", help="'package.module:factory' returning a System or Model")
     parser.add_argument("fmu", help="the FMU to check against the model")
     parser.add_argument("--t-end", type=float, default=1.0, help="final time [s]")
-    parser.add_argument("--dt", type=float, default=None, help="output step [s]")
+    parser.add_argument("--dt", type=float, default=None,
+                        help="output step [s] (default: t_end / 500)")
     parser.add_argument("--input", type=parse_assignment, action="append", default=[],
                         metavar="NAME=VALUE", help="a constant input (repeatable)")
     parser.add_argument("--parameter", type=parse_assignment, action="append", default=[],
@@ -309,12 +310,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         metavar="NAME=VALUE", help="an initial state, for both (repeatable)")
     parser.add_argument("--signal", action="append", default=None, metavar="NAME",
                         help="a signal to compare (default: common states and outputs)")
-    parser.add_argument("--interface", default="auto", choices=["auto", "me", "cs"])
+    parser.add_argument("--interface", default="auto", choices=["auto", "me", "cs"],
+                        help="the FMU interface to run: model exchange, co-simulation or, "
+                             "auto, model exchange when the FMU has it")
     parser.add_argument("--rtol", type=float, default=1e-3,
                         help="largest relative deviation per signal (default 1e-3)")
     parser.add_argument("--atol", type=float, default=0.0,
                         help="absolute deviation that passes anyway (default 0)")
-    parser.add_argument("--out", default=None, help="folder for the JSON report and the plot")
+    parser.add_argument("--out", default=None,
+                        help="folder for the JSON report and the plot (default: none written)")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -50,6 +50,7 @@ from ..optimal_control import (
 )
 from ..optimal_control import Path as PathConstraint
 from ..simulate import SimulationResult
+from ..studies.progress import progress_settings
 from ..validation import number_type
 from .excavator import (
     ENERGY_TERMS,
@@ -62,6 +63,7 @@ from .excavator import (
     initial_conditions,
     work_cycle,
 )
+from .solver_progress import IpoptProgress
 from .swing_study import THESIS_TABLE11, run_case
 
 #: Half-width of the velocity tracking band [rad/s] (about 30 rpm, the PID's unsaturated
@@ -603,8 +605,10 @@ def plot(summary: dict[str, Any], opt: OptimalControlResult, pid: SimulationResu
 
 # ------------------------------------------------------------------------------ CLI hooks
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--control", choices=["velocity", "position"], default="velocity")
-    parser.add_argument("--motor", choices=["fixed", "variable"], default="fixed")
+    parser.add_argument("--control", choices=["velocity", "position"], default="velocity",
+                        help="the case's controller: swing speed or swing angle")
+    parser.add_argument("--motor", choices=["fixed", "variable"], default="fixed",
+                        help="the case's motor: fixed or variable displacement")
     parser.add_argument("--dt", type=number_type("--dt [s]", positive=True), default=0.1,
                         help="control grid [s]")
     parser.add_argument("--degree", type=number_type("--degree", integer=True, positive=True),
@@ -613,7 +617,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         default=DEFAULT_BAND / RPM,
                         help="half-width of the speed tracking band [rpm]")
     parser.add_argument("--t-end", type=number_type("--t-end [s]", positive=True),
-                        default=None, help="optimize only the first T seconds of the cycle")
+                        default=None, help="optimize only the first T seconds of the cycle "
+                                           "(default: the whole cycle)")
     parser.add_argument("--continuation", action=argparse.BooleanOptionalAction,
                         default=False,
                         help="solve through the rounder make-up valve first "
@@ -624,14 +629,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         default=0,
                         help="also run model-predictive control with this many intervals "
                              "of prediction on the same band (0: not run)")
-    parser.add_argument("--out", type=Path, default=Path("out/optimal_cycle"))
+    parser.add_argument("--out", type=Path, default=Path("out/optimal_cycle"),
+                        help="folder for summary.json, the trajectories and the plot")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress output (IPOPT's iterations, objective and "
+                             "infeasibility on standard error)")
 
 
 def run(args: argparse.Namespace) -> int:
     try:
-        bound = solve_cycle(args.control, args.motor, dt=args.dt, degree=args.degree,
-                            band=args.band_rpm * RPM, t_end=args.t_end,
-                            continuation=MAKEUP_CONTINUATION if args.continuation else ())
+        with progress_settings(quiet=getattr(args, "quiet", False)), \
+                IpoptProgress(f"optimal cycle ({args.control}, {args.motor})") as progress:
+            bound = solve_cycle(args.control, args.motor, dt=args.dt, degree=args.degree,
+                                band=args.band_rpm * RPM, t_end=args.t_end,
+                                continuation=MAKEUP_CONTINUATION if args.continuation else (),
+                                solver_options=progress.solver_options())
     except OptimalControlError as err:
         print(err)
         return 1

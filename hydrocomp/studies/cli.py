@@ -141,10 +141,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="where the points run (default: [run] executor; dask when "
                              "--workers or --scheduler is given; else serial)")
     parser.add_argument("--workers", type=int, help="worker processes (a Dask LocalCluster "
-                        "unless --executor process)")
+                        "unless --executor process) (default: [run] workers, else one per "
+                        "core)")
     parser.add_argument("--scheduler", help="address of a running Dask scheduler, "
-                        "tcp://host:port")
-    parser.add_argument("--format", choices=["csv", "parquet"], help="table format")
+                        "tcp://host:port (default: [run] scheduler, else none: a local "
+                        "cluster)")
+    parser.add_argument("--format", choices=["csv", "parquet"],
+                        help="table format (default: [run] format, else csv)")
     parser.add_argument("--no-resume", action="store_true",
                         help="start afresh instead of reusing finished points")
     parser.add_argument("--retry-failed", action="store_true",
