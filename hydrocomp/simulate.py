@@ -67,6 +67,9 @@ class SimulationResult:
         self.parameters = dict(parameters)
         self.stats = dict(stats or {})
         self.units = dict(units or {})
+        #: The display unit of each trajectory that has one ("bar", "rpm"; see
+        #: `hydrocomp.variables.Variable.display_unit`), used where ``units="display"``.
+        self.display_units: dict[str, str] = {}
         #: `PlausibilityWarning`s: values outside their physical range (see monitors.py).
         self.warnings: list[Any] = []
         #: (t, X, Z, U, T, p): the raw trajectories of a `simulate` run on its output grid.
@@ -101,20 +104,27 @@ class SimulationResult:
     def final(self, name: str) -> float:
         return float(self[name][-1])
 
-    def in_units(self, name: str, units: Mapping[str, str] | None = None
+    def in_units(self, name: str, units: Mapping[str, str] | str | None = None
                  ) -> tuple[np.ndarray, str]:
         """The trajectory `name` and its unit, converted to ``units[name]`` if given
-        (``{"shaft.w": "rpm", "hose.p": "MPa"}``)."""
+        (``{"shaft.w": "rpm", "hose.p": "MPa"}``); ``units="display"``: to the display unit
+        its component declares (`display_units`), SI where it declares none."""
         unit = self.units.get(name, "s" if name == "time" else "")
+        if isinstance(units, str):
+            if units != "display":
+                raise ValueError(f"units must be a mapping of names to units or 'display', "
+                                 f"got {units!r}")
+            units = self.display_units
         display = (units or {}).get(name)
         if display is None or display == unit:
             return self[name], unit
         return convert(self[name], unit, display, f"units[{name!r}]"), display
 
     def to_csv(self, path: str | Path, names: Sequence[str] | None = None, *,
-               units: Mapping[str, str] | None = None) -> Path:
+               units: Mapping[str, str] | str | None = None) -> Path:
         """Write ``time`` and the chosen trajectories (default: all) as CSV; each header is
-        ``name [unit]``, in SI or in the display unit given in `units`."""
+        ``name [unit]``, in SI or in the display unit given in `units` (``"display"``: the
+        components' display units)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         names = list(names) if names is not None else self.names
@@ -129,10 +139,10 @@ class SimulationResult:
 
     def plot(self, names: Sequence[str], path: str | Path | None = None, *,
              scale: Mapping[str, float] | None = None, title: str = "",
-             units: Mapping[str, str] | None = None):
+             units: Mapping[str, str] | str | None = None):
         """Quick plot of some trajectories against time, one axis each, in SI or in the
-        display units given in `units` (``{"shaft.w": "rpm"}``). Returns the figure; saves
-        it when `path` is given."""
+        display units given in `units` (``{"shaft.w": "rpm"}``; ``"display"``: the
+        components' display units). Returns the figure; saves it when `path` is given."""
         import matplotlib
 
         matplotlib.use("Agg")
@@ -155,6 +165,30 @@ class SimulationResult:
             fig.savefig(path, dpi=120)
             plt.close(fig)
         return fig
+
+    def _repr_html_(self) -> str:
+        """Jupyter shows a result as a table of its trajectories: unit (the display unit
+        where there is one), first, last, least and largest value."""
+        import html
+
+        rows = []
+        for name in self.names[:_HTML_ROWS]:
+            values, unit = self.in_units(name, "display")
+            cells = [name, unit] + [f"{v:.6g}" for v in (values[0], values[-1], np.min(values),
+                                                         np.max(values))]
+            rows.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells)
+                        + "</tr>")
+        more = len(self.names) - _HTML_ROWS
+        note = f"<p>... and {more} more</p>" if more > 0 else ""
+        head = "".join(f"<th>{h}</th>" for h in ("name", "unit", "first", "last", "min",
+                                                 "max"))
+        return (f"<p>SimulationResult: {len(self.names)} trajectories, t = {self.t[0]:g} .. "
+                f"{self.t[-1]:g} s, {self.t.size} points</p><table><tr>{head}</tr>"
+                f"{''.join(rows)}</table>{note}")
+
+
+#: rows of a result's table in Jupyter
+_HTML_ROWS = 40
 
 
 # ---------------------------------------------------------------------------------- inputs
@@ -937,5 +971,9 @@ def _result(model: Model, grid: np.ndarray, X: np.ndarray, Z: np.ndarray,
     units = {nm: model.info(nm).unit for nm in model.observable_names}
     result = SimulationResult(grid[mask], model.observable_names, None, params, stats, units,
                               known=known, evaluate=evaluate)
+    result.units.update({nm: model.info(nm).unit for nm in model.parameter_names})
+    result.display_units = {nm: model.info(nm).display_unit for nm in
+                            [*model.observable_names, *model.parameter_names]
+                            if model.info(nm).display_unit}
     result.raw = raw
     return result

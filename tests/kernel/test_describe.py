@@ -110,3 +110,31 @@ def test_csv_headers_carry_units_and_display_units_convert(tmp_path):
     assert fig.axes[0].get_ylabel() == "shaft.w\n[rpm]"
     with pytest.raises(UnitError, match=r"units\['hose.p'\]: \[Pa\] cannot be shown in \[rpm\]"):
         res.to_csv(tmp_path / "bad.csv", ["hose.p"], units={"hose.p": "rpm"})
+
+
+def test_results_in_the_components_display_units(tmp_path):
+    res = simulate(overrunning_drive(makeup=True), 0.5, dt=0.1,
+                   inputs={"pump.swash_fraction": 0.1},
+                   initial={"hose.p": 1e6, "shaft.w": 150.0})
+    assert res.display_units["shaft.w"] == "rpm" and res.display_units["hose.p"] == "bar"
+    path = res.to_csv(tmp_path / "r.csv", ["shaft.w", "hose.p", "pump.swash_fraction"],
+                      units="display")
+    with path.open() as fh:
+        header, *rows = list(csv.reader(fh))
+    # the swash fraction declares no display unit: SI
+    assert header == ["time [s]", "shaft.w [rpm]", "hose.p [bar]", "pump.swash_fraction [1]"]
+    table = np.array(rows, dtype=float)
+    # 1 rpm = 2 pi / 60 rad/s, 1 bar = 1e5 Pa.
+    np.testing.assert_allclose(table[:, 1], res["shaft.w"] * 60 / (2 * math.pi), rtol=1e-12)
+    np.testing.assert_allclose(table[:, 2], res["hose.p"] / 1e5, rtol=1e-12)
+    # a parameter in its display unit: the thesis's 140 cm3/rev
+    values, unit = res.in_units("pump.displacement", "display")
+    assert unit == "cm3/rev" and values[0] == pytest.approx(140.0, rel=1e-12)
+    fig = res.plot(["hose.p"], tmp_path / "p.png", units="display")
+    assert fig.axes[0].get_ylabel() == "hose.p\n[bar]"
+    table_html = res._repr_html_()
+    assert "<td>hose.p</td><td>bar</td>" in table_html
+    assert f"<td>{res['hose.p'][-1] / 1e5:.6g}</td>" in table_html
+    with pytest.raises(ValueError, match="units must be a mapping of names to units or "
+                                         "'display', got 'SI'"):
+        res.in_units("hose.p", "SI")
