@@ -69,6 +69,14 @@ class OptimalControlProblem(Transcription):
         self._ipopt = IpoptSolver(self, self._hessian)
         self._warm_start = warm_start
 
+    @property
+    def nlp(self) -> dict[str, ca.MX]:
+        """The NLP as ``{"x", "f", "g"}`` (unscaled objective) at the problem's parameter
+        values, e.g. for derivative checks."""
+        f, g = ca.substitute([self.objective_expr, self.g], [self.P_all],
+                             [ca.DM(self._data(self.p_values))])
+        return {"x": self.nlp_w, "f": f, "g": g}
+
     def shift(self, t_start: float, states: Mapping[str, float] | None = None) -> None:
         """Move the horizon to start at `t_start` [s], with the same spacing, from the given
         state values (states not named keep theirs): the other inputs, references and path
@@ -110,6 +118,12 @@ class OptimalControlProblem(Transcription):
         self.sig_c0, self.sig_c1 = self._signal_segments()
         self.ref_c0, self.ref_c1 = self._reference_segments()
         self.x_start = x_start
+
+    def parameter_values(self, overrides: Mapping[str, float] | None = None) -> np.ndarray:
+        """The parameter vector with `overrides` by name on top of the problem's own."""
+        if not overrides:
+            return self.p_values
+        return self.model.parameter_vector({**self.parameters, **dict(overrides)})
 
     def initial_guess(self) -> np.ndarray:
         """The NLP's start point from the warm start (or a simulation with the guesses)."""
@@ -205,40 +219,6 @@ class OptimalControlProblem(Transcription):
         return self._ipopt.solve(w0, p_values, scale, start=start, wall=wall,
                                  guess_time=guess_time)
 
-    def continuation(self, steps: Sequence[Mapping[str, float]],
-                     x0: np.ndarray | None = None) -> OptimalControlResult:
-        """Solve a sequence of neighbouring problems, each from the previous solution: for
-        instance a smoothing width of the model narrowed step by step to its value, so that
-        IPOPT meets the sharp problem near its solution rather than from a remote start.
-        The last step is the problem wanted (``{}``: the problem's own parameters).
-
-        An intermediate step that fails (a neighbouring problem may be infeasible where the
-        wanted one is not) is skipped: the next step starts from the last solution that
-        succeeded, or from `x0` / the initial guess. Returns the last step's result, with
-        ``stats["iterations"]`` and ``stats["solve_time_s"]`` summed over the steps and
-        ``stats["continuation"]`` listing every step's parameters, status, iterations and
-        time.
-        """
-        if not steps:
-            raise ValueError("continuation: give at least one step")
-        log: list[dict[str, Any]] = []
-        start: OptimalControlResult | None = None
-        result: OptimalControlResult | None = None
-        for step in steps:
-            result = self.solve(x0, parameters=step) if start is None else \
-                self.solve(parameters=step, start=start)
-            log.append({"parameters": dict(step), "status": result.status,
-                        "iterations": result.stats["iterations"],
-                        "solve_time_s": result.stats["solve_time_s"],
-                        "objective": result.objective})
-            if result.success:
-                start = result
-        assert result is not None
-        result.stats["continuation"] = log
-        result.stats["iterations"] = sum(e["iterations"] for e in log)
-        result.stats["solve_time_s"] = sum(e["solve_time_s"] for e in log)
-        return result
-
     def interval_hessian(self, scale: float = 1.0, *, compiled: bool = False,
                          projection: str | None = None, margin: float = 0.0
                          ) -> ca.Function:
@@ -276,6 +256,40 @@ class OptimalControlProblem(Transcription):
     def _hessian_is_separable(self) -> bool:
         """Whether the Lagrangian is a sum of one term per interval (`IntervalHessian`)."""
         return self._hessian.separable()
+
+    def continuation(self, steps: Sequence[Mapping[str, float]],
+                     x0: np.ndarray | None = None) -> OptimalControlResult:
+        """Solve a sequence of neighbouring problems, each from the previous solution: for
+        instance a smoothing width of the model narrowed step by step to its value, so that
+        IPOPT meets the sharp problem near its solution rather than from a remote start.
+        The last step is the problem wanted (``{}``: the problem's own parameters).
+
+        An intermediate step that fails (a neighbouring problem may be infeasible where the
+        wanted one is not) is skipped: the next step starts from the last solution that
+        succeeded, or from `x0` / the initial guess. Returns the last step's result, with
+        ``stats["iterations"]`` and ``stats["solve_time_s"]`` summed over the steps and
+        ``stats["continuation"]`` listing every step's parameters, status, iterations and
+        time.
+        """
+        if not steps:
+            raise ValueError("continuation: give at least one step")
+        log: list[dict[str, Any]] = []
+        start: OptimalControlResult | None = None
+        result: OptimalControlResult | None = None
+        for step in steps:
+            result = self.solve(x0, parameters=step) if start is None else \
+                self.solve(parameters=step, start=start)
+            log.append({"parameters": dict(step), "status": result.status,
+                        "iterations": result.stats["iterations"],
+                        "solve_time_s": result.stats["solve_time_s"],
+                        "objective": result.objective})
+            if result.success:
+                start = result
+        assert result is not None
+        result.stats["continuation"] = log
+        result.stats["iterations"] = sum(e["iterations"] for e in log)
+        result.stats["solve_time_s"] = sum(e["solve_time_s"] for e in log)
+        return result
 
 
 def optimal_control(model: Model, t_grid: Sequence[float], *,

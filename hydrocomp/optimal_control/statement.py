@@ -308,12 +308,6 @@ class ProblemStatement:
         n = len(self.constraints)
         return np.array(lower).reshape(n, self.N), np.array(upper).reshape(n, self.N)
 
-    def parameter_values(self, overrides: Mapping[str, float] | None = None) -> np.ndarray:
-        """The parameter vector with `overrides` by name on top of the problem's own."""
-        if not overrides:
-            return self.p_values
-        return self.model.parameter_vector({**self.parameters, **dict(overrides)})
-
     def _default_objective_scale(self) -> float:
         """Each term at its variables' nominal size: weight n^power (times the horizon for
         an integral)."""

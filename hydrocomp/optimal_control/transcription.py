@@ -265,14 +265,6 @@ class Transcription(ProblemStatement):
             self.lbw[nx_pts:offset] = np.tile(lo[self.nd:], n_points)
             self.ubw[nx_pts:offset] = np.tile(hi[self.nd:], n_points)
 
-    @property
-    def nlp(self) -> dict[str, ca.MX]:
-        """The NLP as ``{"x", "f", "g"}`` (unscaled objective) at the problem's parameter
-        values, e.g. for derivative checks."""
-        f, g = ca.substitute([self.objective_expr, self.g], [self.P_all],
-                             [ca.DM(self._data(self.p_values))])
-        return {"x": self.nlp_w, "f": f, "g": g}
-
     def _path_rows(self) -> slice | None:
         start = 0
         for kind, _, n in self.g_labels:
