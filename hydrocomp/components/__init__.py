@@ -5,6 +5,9 @@
 | `fluids`     | bulk modulus, density and viscosity of oil; `Oil`, `MINERAL_OIL_10W`     |
 | `efficiency` | efficiency laws, their `Regularization`, `fit_efficiency_coefficients`   |
 | `machines`   | `VariableDisplacementPump`, `VariableDisplacementMotor`, `FixedDisplacementMotor` |
+|              | `OverCenterPump`, `OverCenterMotor`, `FourQuadrantMotor`, `ChargePump`  |
+| `valves`     | `CrossPortRelief`, `FlushingValve`, `ProportionalDirectionalValve`      |
+| `accumulators` | `GasAccumulator`                                                      |
 | `lines`      | `Hose`, `Volume`, `LaminarLeakage`, `Orifice`, valves, `Tank`, `Plug`, sensors |
 | `mechanics`  | `Inertia`, `Damper`, `IdealGear`, `Fixed`, `FreeEnd`, mechanical sensors |
 | `sources`    | `SpeedSource`, `TorqueSource`, `FlowSource`, signal blocks               |
@@ -14,11 +17,13 @@
 | `utils`      | partial components and smoothing helpers                                |
 """
 
+from .accumulators import GasAccumulator
 from .control import PID, FirstOrder, Gain, Saturation, StateSpaceController
 from .control_tables import LookupTable2D
 from .cylinders import DoubleActingCylinder
 from .efficiency import (
     DEFAULT_REGULARIZATION,
+    FOUR_QUADRANT_LAW,
     THESIS_MOTOR_LAW,
     THESIS_PUMP_LAW,
     ConstantEfficiency,
@@ -26,8 +31,10 @@ from .efficiency import (
     EfficiencyLaw,
     EfficiencyPoint,
     FiveCoefficientLaw,
+    FourQuadrantLossLaw,
     IdealEfficiency,
     LinearLossLaw,
+    MachineLossLaw,
     Regularization,
     SwashExponents,
     TabulatedEfficiency,
@@ -60,7 +67,11 @@ from .lines import (
 )
 from .machines import (
     THESIS_DISPLACEMENT,
+    ChargePump,
     FixedDisplacementMotor,
+    FourQuadrantMotor,
+    OverCenterMotor,
+    OverCenterPump,
     VariableDisplacementMotor,
     VariableDisplacementPump,
 )
@@ -96,11 +107,15 @@ from .translational import (
     TranslationalDamper,
     VelocitySensor,
 )
+from .valves import CrossPortRelief, FlushingValve, ProportionalDirectionalValve
 
 __all__ = [
     "DieselEngine", "DoubleActingCylinder", "ElectricMotor", "FixedPosition", "ForceSensor",
     "ForceSource", "Mass", "PositionSensor", "PositionSource", "Spring", "SpringDamper",
     "TranslationalDamper", "VelocitySensor",
+    "ChargePump", "CrossPortRelief", "FOUR_QUADRANT_LAW", "FlushingValve",
+    "FourQuadrantLossLaw", "FourQuadrantMotor", "GasAccumulator", "MachineLossLaw",
+    "OverCenterMotor", "OverCenterPump", "ProportionalDirectionalValve",
     "CheckValve", "PID", "FirstOrder", "FreeEnd", "Gain", "LookupTable2D", "Plug",
     "Saturation", "StateSpaceController",
     "DEFAULT_REGULARIZATION", "MINERAL_OIL_10W", "THESIS_DISPLACEMENT", "THESIS_MOTOR_LAW",

@@ -25,6 +25,10 @@ Laws:
 - `ConstantEfficiency`, `IdealEfficiency`.
 - `TabulatedEfficiency`: maps over speed and pressure (CasADi interpolants).
 
+Four-quadrant machines (over-center pumps, reversible motors) take a `MachineLossLaw` instead, which
+gives the leakage flow and friction torque at a signed operating point:
+`FourQuadrantLossLaw` (an assumption of the library, `FOUR_QUADRANT_LAW` its default).
+
 `fit_efficiency_coefficients` solves the linear least-squares problem of eq 3.1 for any
 `LinearLossLaw`.
 """
@@ -455,6 +459,121 @@ DEFAULT_REGULARIZATION = Regularization()
 #: `Regularization`): the dividing losses follow the default down to the thesis's smallest
 #: evaluated displacement and vanish at zero swash, as the raw form T = x D P / eta_t does.
 RAW_ZERO_SWASH = Regularization(drag_cutoff=1.0 / 140.0)
+
+
+class MachineLossLaw(ABC):
+    """Losses of a machine that runs in all four quadrants (pumping and motoring, both
+    directions of rotation and flow), as a leakage flow and a friction torque.
+
+    Unlike an `EfficiencyLaw`, whose efficiencies multiply or divide the ideal flow and
+    torque depending on which way the power flows (a one-quadrant notion), a loss law gives
+    the losses themselves at a signed operating point. Arguments of both methods: pressure
+    difference `dp` [Pa] in the machine's direction of work (any sign), shaft speed `w`
+    [rad/s] (any sign), dynamic viscosity `mu` [Pa s], swash fraction `x` [1] in [-1, 1]
+    and maximum displacement `D` [m^3/rad]. A law gives the leakage with the sign of `dp`
+    (from the high- to the low-pressure port) and the friction torque with the sign of `w`
+    (against the motion), so that ``loss_power = leakage dp + friction w >= 0`` everywhere.
+    """
+
+    @abstractmethod
+    def leakage(self, dp: Scalar, w: Scalar, mu: Scalar, x: Scalar, D: Scalar) -> Scalar:
+        """Leakage flow across the machine, from high to low pressure [m^3/s]."""
+
+    @abstractmethod
+    def friction(self, dp: Scalar, w: Scalar, mu: Scalar, x: Scalar, D: Scalar) -> Scalar:
+        """Friction torque against the motion [N m]."""
+
+    def loss_power(self, dp: Scalar, w: Scalar, mu: Scalar, x: Scalar, D: Scalar) -> Scalar:
+        """``leakage dp + friction w`` [W], >= 0."""
+        return self.leakage(dp, w, mu, x, D) * dp + self.friction(dp, w, mu, x, D) * w
+
+
+@dataclass(frozen=True)
+class FourQuadrantLossLaw(MachineLossLaw):
+    """The library's four-quadrant loss law (an assumption: the thesis's laws, eqs 2.5-2.6,
+    are fitted to one quadrant): the five loss terms of `FiveCoefficientLaw` (default swash
+    exponents) read as physical leakage and friction, each given the direction of the
+    pressure difference or of the speed::
+
+        leakage  = D [Cl dp / mu + Ct sqrt(x* w* / (mu P*)) dp]
+        friction = D [Cc mu w + (Cs x* P* + Ch sqrt(mu x* w* P*)) w / w*]
+        P* = sqrt(dp^2 + pressure_scale^2), w* = sqrt(w^2 + speed_scale^2),
+        x* = sqrt(x^2 + fraction_floor^2)
+
+    Cl: laminar leakage, Ct: turbulent leakage, Cc: viscous drag, Cs: Coulomb friction
+    proportional to the load (the torque x D P), Ch: hydrodynamic friction. ``w / w*`` is a
+    smooth sign of the speed (Coulomb friction turns viscous for |w| < speed_scale). Where
+    the floors are negligible (|dp| >> pressure_scale, |w| >> speed_scale, |x| >>
+    fraction_floor) the leakage is ``L_v |x| D |w|`` and the friction ``L_t |x| D |dp|``
+    with the thesis's loss fractions ``L_v = Cl/S + Ct/sqrt(S)`` and ``L_t = Cs + Cc S +
+    Ch sqrt(S)`` at S = mu |w| / (|x| |dp|): in the first quadrant the volumetric loss of a
+    pump equals the thesis's; the torque loss is its multiplying form ``L_t x D P``, where
+    the thesis's pump divides (``x D P (1/eta_t - 1)``, larger by the factor 1/eta_t).
+
+    The machine's equations add the losses in the one way that holds in every quadrant: a
+    pump's flow is ``x D w - leakage`` and its torque ``x D dp + friction``, a motor's flow
+    ``x D w + leakage`` and torque ``x D dp - friction``. With all coefficients >= 0 the
+    loss power ``D [Cl dp^2/mu + Ct sqrt(x* w*/(mu P*)) dp^2 + Cc mu w^2 + (Cs x* P* + Ch
+    sqrt(mu x* w* P*)) w^2/w*]`` is a sum of non-negative terms, whichever way the power
+    flows.
+
+    Attributes:
+        Cl, Ct, Cs, Cc, Ch: [1] loss coefficients, >= 0 (default: the thesis's pump
+            coefficients, Appendix, also used for motors: the thesis's motor law has
+            negative Ct and Ch, efficiency gains that are no losses in every quadrant).
+        pressure_scale: [Pa] pressure floor and width of the pressure sign (1e5).
+        speed_scale: [rad/s] speed floor and width of the speed sign (0.1).
+        fraction_floor: [1] swash-fraction floor (1e-3).
+    """
+
+    Cl: float = THESIS_PUMP_LAW.Cl
+    Ct: float = THESIS_PUMP_LAW.Ct
+    Cs: float = THESIS_PUMP_LAW.Cs
+    Cc: float = THESIS_PUMP_LAW.Cc
+    Ch: float = THESIS_PUMP_LAW.Ch
+    pressure_scale: float = 1.0e5
+    speed_scale: float = 0.1
+    fraction_floor: float = 1.0e-3
+
+    def __post_init__(self) -> None:
+        for name in ("Cl", "Ct", "Cs", "Cc", "Ch"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"FourQuadrantLossLaw: coefficient {name} = {value!r} [1] "
+                                 f"must be finite and >= 0 (a negative loss term would "
+                                 f"deliver power in some quadrant)")
+        for name in ("pressure_scale", "speed_scale", "fraction_floor"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"FourQuadrantLossLaw: {name} = {value!r} must be finite "
+                                 f"and positive")
+
+    @classmethod
+    def from_law(cls, law: FiveCoefficientLaw, **scales: float) -> FourQuadrantLossLaw:
+        """The four-quadrant reading of a `FiveCoefficientLaw` with the default swash
+        exponents and non-negative coefficients (`scales`: the floors, see above)."""
+        if law.exponents != SwashExponents.DEFAULT:
+            raise ValueError(f"FourQuadrantLossLaw.from_law: the law's swash exponents "
+                             f"{law.exponents!r} are not SwashExponents.DEFAULT, whose "
+                             f"terms the four-quadrant law reads")
+        return cls(**law.coefficients, **scales)
+
+    def leakage(self, dp: Scalar, w: Scalar, mu: Scalar, x: Scalar, D: Scalar) -> Scalar:
+        Ps = smooth_abs(dp, self.pressure_scale)
+        ws = smooth_abs(w, self.speed_scale)
+        xs = smooth_abs(x, self.fraction_floor)
+        return D * (self.Cl * dp / mu + self.Ct * sqrt(xs * ws / (mu * Ps)) * dp)
+
+    def friction(self, dp: Scalar, w: Scalar, mu: Scalar, x: Scalar, D: Scalar) -> Scalar:
+        Ps = smooth_abs(dp, self.pressure_scale)
+        ws = smooth_abs(w, self.speed_scale)
+        xs = smooth_abs(x, self.fraction_floor)
+        return D * (self.Cc * mu * w
+                    + (self.Cs * xs * Ps + self.Ch * sqrt(mu * xs * ws * Ps)) * w / ws)
+
+
+#: The four-quadrant machines' default loss law: the thesis's pump coefficients.
+FOUR_QUADRANT_LAW = FourQuadrantLossLaw()
 
 
 class EfficiencyPoint(NamedTuple):
