@@ -49,7 +49,7 @@ class CrossPortRelief(Component):
 
     # Parameters
     - `cracking_pressure` [Pa]: opening pressure difference (35 MPa, the thesis's circuit
-      maximum "Max Pressure 35 MPa", Appendix, read as the relief setting).
+      maximum "Max Pressure 35 MPa" (appendix), read as the relief setting).
     - `rated_flow` [m^3/s]: flow at cracking + override (280 L/min).
     - `pressure_override` [Pa]: (1 MPa), `transition_width` [Pa]: (0.1 MPa), as
       `ReliefValve`.
