@@ -167,3 +167,27 @@ def test_bad_maps_are_refused_naming_the_part_and_the_table(factory, keywords, m
     with pytest.raises(ValueError, match=message) as err:
         factory("prime_mover", **keywords)
     assert "'prime_mover'" in str(err.value)
+
+
+def test_engine_driving_the_thesis_pump_settles_on_its_droop_line():
+    # The engine turns the pump (x = 0.8) delivering through a hose into a fixed orifice:
+    # the pump's shaft torque is the engine's load, so the speed settles where the droop
+    # law gives that torque; the pump's power is what the engine's brake delivers.
+    from hydrocomp.components import Constant, Hose, Orifice, Tank, VariableDisplacementPump
+
+    s = System("power_unit")
+    s.add(DieselEngine("engine", throttle_width=1e-4), VariableDisplacementPump("pump"),
+          Hose("hose"), Orifice("load_valve", area=2.0e-5), Tank("tank"),
+          Constant("swash", k=0.8))
+    s.connect(s.engine.flange, s.pump.flange)
+    s.connect(s.tank.port, s.pump.port_a, s.load_valve.port_b)
+    s.connect(s.pump.port_b, s.hose.port_a)
+    s.connect(s.hose.port_b, s.load_valve.port_a)
+    s.connect(s.swash.y, s.pump.swash_fraction)
+    res = simulate(s, 5.0, dt=0.05, rtol=1e-9, atol=1e-10, initial={"hose.p": 1.0e6})
+    torque = res.final("pump.torque")                     # about 510 N m at 27 MPa
+    assert 20e6 < res.final("hose.p") < 35e6
+    assert res.final("engine.w") == pytest.approx(droop_speed(1800 * RPM, 0.05, torque),
+                                                  rel=1e-7)
+    assert res.final("engine.brake_power") == pytest.approx(res.final("pump.shaft_power"),
+                                                            rel=1e-7)
