@@ -176,6 +176,8 @@ class ComponentCatalogue(SphinxDirective):
     MODULES = {
         "machines": "Pumps and motors",
         "lines": "Lines, valves and hydraulic sources",
+        "valves": "Closed-circuit valves",
+        "accumulators": "Accumulators",
         "mechanics": "Mechanics and mechanical sensors",
         "translational": "Translational mechanics",
         "cylinders": "Cylinders",
