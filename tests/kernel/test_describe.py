@@ -138,3 +138,19 @@ def test_results_in_the_components_display_units(tmp_path):
     with pytest.raises(ValueError, match="units must be a mapping of names to units or "
                                          "'display', got 'SI'"):
         res.in_units("hose.p", "SI")
+
+
+def test_messages_name_components_by_their_label():
+    """describe() on an instance is its whole table; a message that embeds it (an error, a
+    rating's text) would print pages. Messages use label()."""
+    import re
+    from pathlib import Path
+
+    package = Path(__file__).resolve().parents[2] / "hydrocomp"
+    receivers = r"(?:self|component|comp|owner|system|root|block|instance|part)"
+    embedded = re.compile(rf"\{{{receivers}(?:\.\w+)*\.describe\(\)\}}"
+                          rf"|label = {receivers}\.describe\(\)$")
+    found = [f"{path.relative_to(package.parent)}:{k}" for path in sorted(package.rglob("*.py"))
+             for k, line in enumerate(path.read_text().splitlines(), start=1)
+             if embedded.search(line) and "cls.describe()" not in line]
+    assert not found, f"use label() for the one-line name in messages: {found}"
