@@ -93,8 +93,9 @@ class DoubleActingCylinder(Component):
     [0, stroke], regularized so that the force is smooth: the penetration `ramp` is within
     w_s exp(-d / w_s) of the true one at a distance d from the stop, so that 1 mm inside
     the stroke the stop pushes with c_s w_s e^-10 = 4.5 N at the defaults, and 10 mm inside
-    with nothing measurable; in contact the rod rests a few w_s beyond the end, where the
-    stop's force balances the load. The stop damping acts only in contact (weight sigma),
+    with nothing measurable. In contact the rod rests within a few w_s of the end, where the
+    stop's force balances the load: short of the end under less than c_s w_s ln 2 (69 kN at
+    the defaults), beyond it under more. The stop damping acts only in contact (weight sigma),
     and may pull the rod briefly as it leaves a stop, as Modelica's ElastoGap without its
     force limit.
     """
