@@ -19,7 +19,12 @@ A quotation fails when
   that holds its caption), every cited location must hold it,
 - an ellipsis ("..." or "…") joins parts that are not all in one section, in order,
 - its citation is not understood (``(sec 5.3 and conclusions)``),
-- a quoted run of four or more words is the thesis's text but carries no citation.
+- a quoted run of four or more words is the thesis's text but carries no citation,
+- a quoted run of three or more words carries no citation in a sentence that names the thesis
+  or one of its sections, tables or figures before it (``sec 5.5: the drives "..."``); one
+  that names the FMI standard is about that document. Text read off a figure (axis labels,
+  legends) is matched without whitespace when cited to the figure, as the extraction breaks
+  those labels up.
 
 Output: one line per failing quotation, ``file:line: "quotation" (citation): what is wrong``,
 and exit status 1; exit status 0 with a count when all pass; 2 on bad arguments.
