@@ -61,17 +61,20 @@ class GasAccumulator(Component):
     """
 
     precharge_pressure = Parameter(2.0e6, "Pa", "gauge precharge pressure of the gas",
-                                   min=0.0, min_inclusive=False, typical=("1 bar", "1000 bar"))
+                                   min=0.0, min_inclusive=False, typical=("1 bar", "1000 bar"),
+                                   display_unit="bar")
     gas_volume = Parameter(1.0e-3, "m3", "gas volume at precharge", min=0.0,
-                           min_inclusive=False, typical=("0.01 L", "1000 L"))
+                           min_inclusive=False, typical=("0.01 L", "1000 L"), display_unit="L")
     polytropic_exponent = Parameter(1.4, "1", "polytropic exponent of the gas", min=1.0,
                                     max=1.4)
     dead_volume = Parameter(1.0e-5, "m3", "oil volume of the port and poppet", min=0.0,
-                            min_inclusive=False, typical=("0.0001 L", "100 L"))
+                            min_inclusive=False, typical=("0.0001 L", "100 L"),
+                            display_unit="L")
     bulk_modulus = Parameter(1.56e9, "Pa", "bulk modulus of the oil in the dead volume",
-                             min=0.0, min_inclusive=False, typical=("10 MPa", "500 GPa"))
+                             min=0.0, min_inclusive=False, typical=("10 MPa", "500 GPa"),
+                             display_unit="MPa")
     transition_width = Parameter(1.0e4, "Pa", "width of the rounded switch at the precharge",
-                                 min=0.0, min_inclusive=False)
+                                 min=0.0, min_inclusive=False, display_unit="bar")
     min_fluid_fraction = Rating(
         0.02, "1", "fluid fraction below which the accumulator runs empty",
         source="assumption: bladder makers keep some 10 % of the gas volume as oil at the "
@@ -92,16 +95,17 @@ class GasAccumulator(Component):
         start = (self.parameter_value("precharge_pressure") if self.p_start is None
                  else float(self.p_start))
         p = self.variable("p", start=start, unit="Pa", nominal=1.0e7, min=-ABSOLUTE_ZERO_GAUGE,
-                          description="gauge pressure at the port")
+                          description="gauge pressure at the port", display_unit="bar")
         P0 = self.precharge_pressure + ABSOLUTE_ZERO_GAUGE
         V0, n = self.gas_volume, self.polytropic_exponent
         P_gas = smooth_max(p + ABSOLUTE_ZERO_GAUGE, P0, self.transition_width)
         fluid = V0 * (1 - (P0 / P_gas) ** (1 / n))
         capacity = ca.jacobian(fluid, p) + self.dead_volume / self.bulk_modulus
         gas_pressure = self.variable("gas_pressure", unit="Pa", nominal=1.0e7, start=start,
-                                     description="gauge pressure of the gas")
+                                     description="gauge pressure of the gas",
+                                     display_unit="bar")
         fluid_volume = self.variable("fluid_volume", unit="m3", nominal=1.0e-3, min=0.0,
-                                     description="oil volume in the shell")
+                                     description="oil volume in the shell", display_unit="L")
         fraction = self.variable("fluid_fraction", unit="1", min=0.0, max=1.0,
                                  description="oil volume over the gas volume at precharge")
         self.equations(
@@ -112,7 +116,7 @@ class GasAccumulator(Component):
         )
         self.equation(capacity * der(p) == self.port.q,
                       label="(dV_f/dp + V_dead/K) der(p) = port.q")
-        label = self.describe()
+        label = self.label()
         self.rate("fluid_fraction", low=self.rating("min_fluid_fraction"),
                   rating=f"minimum fluid fraction rating of {label} (run empty)")
         self.rate("fluid_fraction", high=self.rating("max_fluid_fraction"),
@@ -123,7 +127,7 @@ class GasAccumulator(Component):
         low, high = self.rating("min_fluid_fraction"), self.rating("max_fluid_fraction")
         if not low < high <= 1.0:
             raise ParameterError(
-                f"{self.describe()}: rating 'min_fluid_fraction' = {low!r} [1] must be below "
+                f"{self.label()}: rating 'min_fluid_fraction' = {low!r} [1] must be below "
                 f"'max_fluid_fraction' = {high!r} [1], which is at most 1")
 
 

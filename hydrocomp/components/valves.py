@@ -69,21 +69,22 @@ class CrossPortRelief(Component):
     """
 
     cracking_pressure = Parameter(35.0e6, "Pa", "cracking pressure", min=0.0,
-                                  typical=("1 bar", "2000 bar"))
+                                  typical=("1 bar", "2000 bar"), display_unit="bar")
     rated_flow = Parameter(_THESIS_MAX_FLOW, "m3/s", "flow at full opening",
-                           min=0.0, min_inclusive=False, typical=("0.1 L/min", "5000 L/min"))
+                           min=0.0, min_inclusive=False, typical=("0.1 L/min", "5000 L/min"),
+                           display_unit="L/min")
     pressure_override = Parameter(1.0e6, "Pa", "pressure rise above cracking at rated flow",
-                                  min=0.0, min_inclusive=False)
+                                  min=0.0, min_inclusive=False, display_unit="bar")
     transition_width = Parameter(1.0e5, "Pa", "width of the rounded opening",
-                                 min=0.0, min_inclusive=False)
+                                 min=0.0, min_inclusive=False, display_unit="bar")
     rated_pressure, peak_pressure = _pressure_ratings("valve")
 
     def build(self) -> None:
         self.port_a = HydraulicPort("line A")
         self.port_b = HydraulicPort("line B")
-        self.q = self.variable("q", unit="m3/s", nominal=1.0e-3,
+        self.q = self.variable("q", unit="m3/s", nominal=1.0e-3, display_unit="L/min",
                                description="net relief flow from port_a to port_b")
-        self.dp = self.variable("dp", unit="Pa", nominal=1.0e7,
+        self.dp = self.variable("dp", unit="Pa", nominal=1.0e7, display_unit="bar",
                                 description="pressure drop port_a.p - port_b.p")
         args = (self.cracking_pressure, self.rated_flow, self.pressure_override,
                 self.transition_width)
@@ -129,14 +130,14 @@ class FlushingValve(Component):
     """
 
     area = Parameter(3.14e-6, "m2", "flushing orifice area", min=0.0, min_inclusive=False,
-                     typical=("0.001 mm2", "10000 mm2"))
+                     typical=("0.001 mm2", "10000 mm2"), display_unit="mm2")
     discharge_coefficient = Parameter(0.61, "1", "discharge coefficient", min=0.0, max=1.0,
                                       min_inclusive=False)
     density = Parameter(870.0, "kg/m3", "oil density", min=0.0, min_inclusive=False)
     laminar_drop = Parameter(1.0e4, "Pa", "pressure drop below which the flow is laminar",
-                             min=0.0, min_inclusive=False)
+                             min=0.0, min_inclusive=False, display_unit="bar")
     shift_width = Parameter(2.0e5, "Pa", "pressure difference over which the shuttle shifts",
-                            min=0.0, min_inclusive=False)
+                            min=0.0, min_inclusive=False, display_unit="bar")
     rated_pressure, peak_pressure = _pressure_ratings("valve")
 
     def build(self) -> None:
@@ -145,9 +146,9 @@ class FlushingValve(Component):
         self.port_t = HydraulicPort("to the tank")
         share_a = self.variable("share_a", unit="1", start=0.5, min=0.0, max=1.0,
                                 description="share of the orifice open to line A")
-        q_a = self.variable("q_a", unit="m3/s", nominal=1.0e-4,
+        q_a = self.variable("q_a", unit="m3/s", nominal=1.0e-4, display_unit="L/min",
                             description="flushing flow from line A")
-        q_b = self.variable("q_b", unit="m3/s", nominal=1.0e-4,
+        q_b = self.variable("q_b", unit="m3/s", nominal=1.0e-4, display_unit="L/min",
                             description="flushing flow from line B")
         drop_a = self.port_a.p - self.port_t.p
         drop_b = self.port_b.p - self.port_t.p
@@ -206,17 +207,18 @@ class ProportionalDirectionalValve(Component):
     """
 
     max_area = Parameter(5.0e-5, "m2", "area of a path at full stroke", min=0.0,
-                         min_inclusive=False, typical=("0.001 mm2", "10000 mm2"))
+                         min_inclusive=False, typical=("0.001 mm2", "10000 mm2"),
+                         display_unit="mm2")
     overlap = Parameter(0.05, "1", "spool overlap as a fraction of the stroke",
                         min=-1.0, max=1.0, min_inclusive=False, max_inclusive=False)
-    leak_area = Parameter(1.0e-9, "m2", "area of a closed path", min=0.0)
+    leak_area = Parameter(1.0e-9, "m2", "area of a closed path", min=0.0, display_unit="mm2")
     opening_width = Parameter(0.005, "1", "smoothing width of the opening", min=0.0,
                               min_inclusive=False)
     discharge_coefficient = Parameter(0.61, "1", "discharge coefficient", min=0.0, max=1.0,
                                       min_inclusive=False)
     density = Parameter(870.0, "kg/m3", "oil density", min=0.0, min_inclusive=False)
     laminar_drop = Parameter(1.0e4, "Pa", "pressure drop below which the flow is laminar",
-                             min=0.0, min_inclusive=False)
+                             min=0.0, min_inclusive=False, display_unit="bar")
     rated_pressure, peak_pressure = _pressure_ratings("valve")
 
     def opening(self, s: ca.SX) -> ca.SX:
@@ -237,7 +239,7 @@ class ProportionalDirectionalValve(Component):
         flows = {}
         for path, area, drop in (("PA", forward, p_p - p_a), ("BT", forward, p_b - p_t),
                                  ("PB", reverse, p_p - p_b), ("AT", reverse, p_a - p_t)):
-            q = self.variable(f"q_{path}", unit="m3/s", nominal=1.0e-3,
+            q = self.variable(f"q_{path}", unit="m3/s", nominal=1.0e-3, display_unit="L/min",
                               description=f"flow {path[0]} -> {path[1]}")
             self.equation(q == orifice_flow(area, drop, *args), label=f"q_{path} = orifice")
             flows[path] = (q, drop)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from hydrocomp import System, simulate
+from hydrocomp import ParameterError, System, simulate
 from hydrocomp.components import (
     THESIS_DISPLACEMENT,
     THESIS_MOTOR_LAW,
@@ -377,3 +377,22 @@ def test_charge_pump_holds_the_charge_pressure():
     assert q_relief[0] < 1e-9 and r["machine.q"][1] < 0   # above cracking + override
     np.testing.assert_allclose(r["machine.shaft_power"] - r["machine.hydraulic_power"],
                                r["machine.loss_power"], rtol=1e-9)
+
+
+def test_bad_settings_are_refused_by_name():
+    with pytest.raises(ParameterError, match=r"GasAccumulator 'acc': parameter "
+                                             r"'polytropic_exponent' = 1.67 .* \[1, 1.4\]"):
+        GasAccumulator("acc", polytropic_exponent=1.67)
+    with pytest.raises(ParameterError, match=r"GasAccumulator 'acc': rating "
+                                             r"'min_fluid_fraction' = 0.8 \[1\] must be below "
+                                             r"'max_fluid_fraction' = 0.75"):
+        GasAccumulator("acc", min_fluid_fraction=0.8)
+    with pytest.raises(TypeError, match=r"OverCenterPump 'pump': losses must be a "
+                                        r"MachineLossLaw, got FiveCoefficientLaw"):
+        OverCenterPump("pump", losses=THESIS_PUMP_LAW)
+    with pytest.raises(ParameterError, match=r"ProportionalDirectionalValve 'valve': parameter "
+                                             r"'overlap' = 1.0"):
+        ProportionalDirectionalValve("valve", overlap=1.0)
+    with pytest.raises(ParameterError, match=r"FourQuadrantMotor 'motor': parameter "
+                                             r"'swash_fraction' = -1.5"):
+        FourQuadrantMotor("motor", swash_fraction=-1.5)
