@@ -101,17 +101,21 @@ class DoubleActingCylinder(Component):
     """
 
     piston_area = Parameter(math.pi / 4 * _BORE**2, "m2", "piston (bore) area A_A",
-                            min=0.0, min_inclusive=False, typical=("10 mm2", "2 m2"))
+                            min=0.0, min_inclusive=False, typical=("10 mm2", "2 m2"),
+                            display_unit="cm2")
     rod_area = Parameter(math.pi / 4 * _ROD**2, "m2", "rod cross-section",
-                         min=0.0, typical=("0 mm2", "2 m2"))
+                         min=0.0, typical=("0 mm2", "2 m2"), display_unit="cm2")
     stroke = Parameter(1.0, "m", "stroke", min=0.0, min_inclusive=False,
                        typical=("1 mm", "20 m"))
     dead_volume_a = Parameter(1.0e-4, "m3", "oil volume of chamber A at s = 0",
-                              min=0.0, min_inclusive=False, typical=("0.001 L", "1000 L"))
+                              min=0.0, min_inclusive=False, typical=("0.001 L", "1000 L"),
+                              display_unit="L")
     dead_volume_b = Parameter(1.0e-4, "m3", "oil volume of chamber B at s = stroke",
-                              min=0.0, min_inclusive=False, typical=("0.001 L", "1000 L"))
+                              min=0.0, min_inclusive=False, typical=("0.001 L", "1000 L"),
+                              display_unit="L")
     K0 = Parameter(1.56e9, "Pa", "secant bulk modulus of the oil at zero gauge pressure",
-                   min=0.0, min_inclusive=False, typical=("10 MPa", "500 GPa"))
+                   min=0.0, min_inclusive=False, typical=("10 MPa", "500 GPa"),
+                   display_unit="MPa")
     m = Parameter(5.6, "1", "pressure slope of the secant bulk modulus", min=0.0)
     air_fraction = Parameter(0.0, "1", "entrained air volume fraction at atmospheric pressure",
                              min=0.0, max=1.0, max_inclusive=False)
@@ -130,10 +134,10 @@ class DoubleActingCylinder(Component):
                            min=0.0, min_inclusive=False)
     rated_pressure = Rating(THESIS_MAX_PRESSURE, "Pa", "rated (continuous) pressure of the "
                             "cylinder", source=CIRCUIT_RATING_SOURCE,
-                            typical=("1 bar", "2000 bar"))
+                            typical=("1 bar", "2000 bar"), display_unit="bar")
     peak_pressure = Rating(ASSUMED_PEAK_PRESSURE, "Pa", "peak (intermittent) pressure of the "
                            "cylinder", source=PEAK_PRESSURE_SOURCE,
-                           typical=("1 bar", "2000 bar"))
+                           typical=("1 bar", "2000 bar"), display_unit="bar")
 
     def __init__(self, name: str | None = None, *, p_a_start: float = 0.0,
                  p_b_start: float = 0.0, **parameters: float) -> None:
@@ -143,14 +147,14 @@ class DoubleActingCylinder(Component):
 
     def _chamber(self, label: str, start: float, volume: ca.SX, net_inflow: ca.SX) -> ca.SX:
         p = self.variable(f"p_{label}", start=start, unit="Pa", nominal=1.0e7,
-                          min=-ABSOLUTE_ZERO_GAUGE,
+                          min=-ABSOLUTE_ZERO_GAUGE, display_unit="bar",
                           description=f"pressure of chamber {label.upper()} (gauge)")
         beta = effective_bulk_modulus(p, self.K0, self.m, math.inf, self.air_fraction,
                                       self.polytropic_index)
         self.equation(der(p) == beta / volume * net_inflow,
                       label=f"der(p_{label}) = beta(p_{label})/V_{label} * q_in")
         self.rate(f"p_{label}", high=self.rating("peak_pressure"),
-                  rating=f"peak pressure rating of {self.describe()}")
+                  rating=f"peak pressure rating of {self.label()}")
         return p
 
     def build(self) -> None:
@@ -162,10 +166,12 @@ class DoubleActingCylinder(Component):
         s = self.flange.s
         v = self.variable("v", unit="m/s", description="rod velocity", nominal=0.1)
         V_a = self.variable("V_a", unit="m3", description="oil volume of chamber A",
-                            start=self.parameter_value("dead_volume_a"), nominal=1.0e-3)
+                            start=self.parameter_value("dead_volume_a"), nominal=1.0e-3,
+                            display_unit="L")
         V_b = self.variable("V_b", unit="m3", description="oil volume of chamber B",
-                            start=self.parameter_value("dead_volume_b"), nominal=1.0e-3)
-        q_leak = self.variable("leakage_flow", unit="m3/s", nominal=1.0e-5,
+                            start=self.parameter_value("dead_volume_b"), nominal=1.0e-3,
+                            display_unit="L")
+        q_leak = self.variable("leakage_flow", unit="m3/s", nominal=1.0e-5, display_unit="L/min",
                                description="internal leakage from chamber A to B")
         self.equations(
             v == der(s),
@@ -216,7 +222,7 @@ class DoubleActingCylinder(Component):
         piston, rod = self.parameter_value("piston_area"), self.parameter_value("rod_area")
         if rod >= piston:
             raise ParameterError(
-                f"{self.describe()}: parameter 'rod_area' = {rod!r} [m2] must be less than "
+                f"{self.label()}: parameter 'rod_area' = {rod!r} [m2] must be less than "
                 f"parameter 'piston_area' = {piston!r} [m2] (the annulus area "
                 f"piston_area - rod_area must be positive)")
 

@@ -164,7 +164,8 @@ class DieselEngine(PartialSource):
     """
 
     speed_setpoint = Parameter(1800 * _RPM, "rad/s", "governor speed set-point",
-                               min=0.0, min_inclusive=False, typical=("300 rpm", "6000 rpm"))
+                               min=0.0, min_inclusive=False, typical=("300 rpm", "6000 rpm"),
+                               display_unit="rpm")
     J = Parameter(1.5, "kg.m2", "rotor inertia (crankshaft, flywheel)", min=0.0,
                   min_inclusive=False)
     droop = Parameter(0.05, "1", "speed droop from no load to full throttle", min=0.0,
@@ -175,11 +176,12 @@ class DieselEngine(PartialSource):
                                max=0.5, min_inclusive=False)
     lower_heating_value = Parameter(DIESEL_LOWER_HEATING_VALUE, "J/kg",
                                     "lower heating value of the fuel", min=0.0,
-                                    min_inclusive=False, typical=("10 MJ/kg", "150 MJ/kg"))
+                                    min_inclusive=False, typical=("10 MJ/kg", "150 MJ/kg"),
+                                    display_unit="MJ/kg")
     rated_speed = Rating(
         "2200 rpm", "rad/s", "rated (maximum) crankshaft speed",
         source="assumption: the end of the illustrative full-load curve (not from a "
-               "datasheet)", typical=("300 rpm", "10000 rpm"))
+               "datasheet)", typical=("300 rpm", "10000 rpm"), display_unit="rpm")
 
     def __init__(self, name: str | None = None, *, governor: str = "droop",
                  full_load_speed: Sequence[float] | None = None,
@@ -235,7 +237,7 @@ class DieselEngine(PartialSource):
         start = (self.parameter_value("speed_setpoint") if self.w_start is None
                  else float(self.w_start))
         w = self.variable("w", start=start, unit="rad/s", description="crankshaft speed",
-                          nominal=100.0)
+                          nominal=100.0, display_unit="rpm")
         error = (setpoint - w) / (self.droop * setpoint)
         throttle = self.variable("throttle", unit="1", start=0.5, min=0.0, max=1.0,
                                  description="throttle (fuel rack) in [0, 1]")
@@ -277,7 +279,7 @@ class DieselEngine(PartialSource):
         self.output("efficiency", 1 / (bsfc * self.lower_heating_value), unit="1",
                     min=0.0, max=1.0, description="brake efficiency at the operating point")
         self.rate("w", high=self.rating("rated_speed"),
-                  rating=f"rated speed of {self.describe()}")
+                  rating=f"rated speed of {self.label()}")
 
 
 class ElectricMotor(PartialSource):
@@ -337,7 +339,7 @@ class ElectricMotor(PartialSource):
     rated_speed = Rating(
         "3000 rpm", "rad/s", "rated (maximum) shaft speed",
         source="assumption: the end of the illustrative efficiency map (not from a "
-               "datasheet)", typical=("100 rpm", "30000 rpm"))
+               "datasheet)", typical=("100 rpm", "30000 rpm"), display_unit="rpm")
 
     def __init__(self, name: str | None = None, *,
                  efficiency_speed: Sequence[float] | None = None,
@@ -376,7 +378,7 @@ class ElectricMotor(PartialSource):
         self.flange = Flange("motor shaft")
         command = self.prescribed("torque_command", "N.m", "torque command", nominal=100.0)
         w = self.variable("w", start=self.w_start, unit="rad/s", description="shaft speed",
-                          nominal=100.0)
+                          nominal=100.0, display_unit="rpm")
         torque = self.variable("torque", unit="N.m", nominal=100.0,
                                description="delivered torque")
         self.equations(
@@ -406,7 +408,7 @@ class ElectricMotor(PartialSource):
         self.output("electric_energy", energy, unit="J", nominal=1.0e6,
                     description="electric energy drawn since the start")
         speed = self.rating("rated_speed")
-        self.rate("w", low=-speed, high=speed, rating=f"rated speed of {self.describe()}")
+        self.rate("w", low=-speed, high=speed, rating=f"rated speed of {self.label()}")
 
 
 __all__ = [
