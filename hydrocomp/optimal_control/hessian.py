@@ -91,6 +91,9 @@ def _positive_definite(blocks: np.ndarray, margin: float) -> np.ndarray:
     I) succeeds with pivots above 1e-12 of the block's diagonal: the factorization run
     column by column on the whole stack at once."""
     N, n = blocks.shape[0], blocks.shape[1]
+    if n == 0:
+        # A problem linear in every interval's variables has empty blocks: nothing to project.
+        return np.ones(N, dtype=bool)
     L = np.zeros_like(blocks)
     ok = np.ones(N, dtype=bool)
     floor = 1e-12 * np.maximum(np.abs(np.diagonal(blocks, axis1=1, axis2=2)).max(axis=1),

@@ -226,6 +226,13 @@ def test_the_stacked_cholesky_test_agrees_with_the_eigenvalues():
         np.testing.assert_array_equal(_positive_definite(blocks, margin), expected)
 
 
+def test_empty_interval_blocks_need_no_projection():
+    # A problem linear in every interval's variables has 0 x 0 blocks: each is (vacuously)
+    # positive definite, so the projection leaves them, instead of failing on an empty
+    # reduction (which IPOPT reported as "eval_h failed").
+    np.testing.assert_array_equal(_positive_definite(np.zeros((4, 0, 0)), 0.1), [True] * 4)
+
+
 def test_the_exact_last_phase_is_what_converges():
     # Minimizing the final work: the projected Hessian alone converges only linearly and
     # stops at the iteration limit; the default sequence's exact phase finishes.
