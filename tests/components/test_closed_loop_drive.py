@@ -158,3 +158,25 @@ def test_energy_balance_closes(run):
     # Every loss is a dissipation.
     for part in LOSSES:
         assert np.all(res[f"{part}.loss_power"] >= -1e-9 * np.max(np.abs(res["energy.input"])))
+
+
+def test_cross_port_relief_limits_the_braking_pressure_and_the_account_still_closes():
+    # Set at 8 MPa, below the 12-14 MPa the ramp needs to brake and reverse the inertia
+    # (J dw/dt = 2 kg m^2 x 105 rad/s^2 over D = 22.3 cm^3/rad): the relief opens both
+    # ways. Its flow is at most the pump's 140 L/min, half its 280 L/min rated flow, so the
+    # line-to-line difference stays below 8 MPa + 0.5 x 1 MPa override (plus the ramp's tail).
+    res = simulate(closed_loop(), 7.0, dt=0.01, rtol=1e-9, atol=1e-9,
+                   parameters={"cross_relief.cracking_pressure": 8e6})
+    dp = res["line_b.p"] - res["line_a.p"]
+    assert 8e6 < dp.max() < 8.6e6 and -8.6e6 < dp.min() < -8e6
+    assert res["cross_relief.q"].max() > 0 > res["cross_relief.q"].min()
+    relief = res.final("energy.cross_relief_loss")
+    assert relief > 1e3
+    e_in = res.final("energy.input")
+    w = res["inertia.w"]
+    residual = (e_in - sum(res.final(f"energy.{part}_loss") for part in LOSSES)
+                - res.final("energy.damper") - res.final("energy.stored")
+                - 0.5 * J * (w[-1] ** 2 - w[0] ** 2))
+    assert abs(residual) < 1e-6 * e_in
+    # The motor still reverses, more slowly than the ramp asks.
+    assert res.final("inertia.w") < 0
