@@ -53,6 +53,7 @@ VARIANTS: dict[str, Any] = {
     "tuned gains instead of Table 8": _tuned,
     "Table 8 velocity gains per rad/s": _per_rad_s,
     "anti-windup Tt = Ti instead of sqrt(Ti Td)": _tracking_time_ti,
+    "moving target instead of point-to-point": {"position_task": "moving_target"},
     "held-targets cycle": {"cycle": work_cycle("held_targets")},
     "held-targets cycle, previous defaults": lambda control, motor: {
         "cycle": work_cycle("held_targets"), "schedule_torque": "load",

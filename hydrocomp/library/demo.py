@@ -24,7 +24,7 @@ CASES = (("velocity", "fixed"), ("velocity", "variable"), ("position", "fixed"),
 #: How a per-case figure reads, by control mode.
 CASE_TRACKING = {
     "velocity": "motor speed against the desired speed [rpm]",
-    "position": "swing angle against the moving target [rad]",
+    "position": "swing angle against the point-to-point target [rad]",
 }
 
 
@@ -65,12 +65,28 @@ def index_text(report: dict[str, Any]) -> str:
             f"{faded} {THESIS_TABLE11[(control, motor)]:.2f} % |"
             f" {case['rms_error']:.1f} {case['tracking_unit']} |"
             f" {case['peak_pressure_Pa'] / 1e6:.1f} MPa |")
+    variants = settings["default"].get("variants", {})
+    faded_variants = settings["raw_zero_swash"].get("variants", {}) if drag else {}
+    for key, case in variants.items():
+        motor, task = case["motor"], case["position_task"].replace("_", " ")
+        faded = (f" {_percent(faded_variants[key]['cumulative_efficiency'])} |"
+                 if drag else "")
+        lines.append(
+            f"| position PID, {motor} motor, {task} | {_percent(case['cumulative_efficiency'])} |"
+            f"{faded} {THESIS_TABLE11[('position', motor)]:.2f} % |"
+            f" {case['rms_error']:.1f} {case['tracking_unit']} |"
+            f" {case['peak_pressure_Pa'] / 1e6:.1f} MPa |")
     saving = settings["default"]["velocity_input_energy_saving_J"]
     output = settings["default"]["velocity_output_energy_difference_J"]
     lines += [
         "",
         "\"Zero-swash drag faded\" is the same study with the pump's drag at zero swash faded",
-        "out (`RAW_ZERO_SWASH`), as the thesis's raw loss law has it.",
+        "out (`RAW_ZERO_SWASH`), as the thesis's raw loss law has it. The position cases run",
+        "the point-to-point task (`hydrocomp/library/data/cat320d_position_task.csv`: dwells at",
+        "the dig site, the dump site a quarter turn on and the dig site a full turn on, slow",
+        "moves between them, the last location reached at 80 s); the \"moving target\" rows",
+        "run the position cases on the integral of the velocity cycle through the gear",
+        "instead (`SwingCase(position_task=\"moving_target\")`).",
         "",
         "## The variable motor against the fixed one, velocity control (Table 10)",
         "",
@@ -151,7 +167,8 @@ def run(args: argparse.Namespace) -> int:
         report = run_all(args.out)
     index = write_index(report, args.out)
     print(format_table(report))
-    runs = [c for r in report["settings"].values() for c in r["cases"].values()]
+    runs = [c for r in report["settings"].values()
+            for c in [*r["cases"].values(), *r.get("variants", {}).values()]]
     print(f"\n{len(runs)} runs in {time.perf_counter() - wall:.1f} s; files in "
           f"{args.out.resolve()}; what each shows: {index.resolve()}")
     return 0 if all(c["completed"] for c in runs) else 1

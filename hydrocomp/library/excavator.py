@@ -151,6 +151,164 @@ def work_cycle(source: str | Path | None = None) -> WorkCycle:
     )
 
 
+#: The position tasks: the point-to-point task shipped as data (the default of the position
+#: cases, see its header) and the moving target, the integral of the velocity cycle's desired
+#: speed through the gear (`work_cycle()`), the previous default, kept for comparison.
+POSITION_TASKS = {"point_to_point": "cat320d_position_task.csv", "moving_target": None}
+
+
+@dataclass(frozen=True)
+class PositionTask:
+    """A point-to-point position task: dwells at predefined swing angles and constant-speed
+    moves between them (see the header of ``data/cat320d_position_task.csv``, which gives the
+    defaults and the passage behind each).
+
+    The phases alternate ``dwell 0, move 1, dwell 1, ..., move n, dwell n``: the swing stands
+    at `start_angle` for ``dwells[0]``, moves to ``targets[0]`` at ``move_speeds_rpm[0]``,
+    stands there for ``dwells[1]``, and so on; the last dwell is the hold to the end of the
+    run. Each field is a parameter a study can vary (``dataclasses.replace``).
+
+    Attributes:
+        targets: swing angle [rad] of each predefined location, in the order visited.
+        move_speeds_rpm: speed of the desired angle during each move, at the motor shaft
+            [rpm] (the swing turns at this over the gear ratio).
+        dwells: length of each dwell [s], one more than the moves.
+        move_loads: load torque at the motor shaft during each move [N m].
+        dwell_loads: load torque at the motor shaft during each dwell [N m].
+        start_angle: swing angle at t = 0 [rad]: "Motor Position 0 rad" (Table 9).
+        names: phase names, dwells and moves in time order (labels only).
+    """
+
+    targets: tuple[float, ...]
+    move_speeds_rpm: tuple[float, ...]
+    dwells: tuple[float, ...]
+    move_loads: tuple[float, ...]
+    dwell_loads: tuple[float, ...]
+    start_angle: float = 0.0
+    names: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        n = len(self.targets)
+        if n == 0:
+            raise ValueError("PositionTask: targets is empty, a task needs at least one move")
+        for name, expected in (("move_speeds_rpm", n), ("move_loads", n), ("dwells", n + 1),
+                               ("dwell_loads", n + 1)):
+            got = len(getattr(self, name))
+            if got != expected:
+                raise ValueError(f"PositionTask: {name} has {got} values, expected {expected} "
+                                 f"for {n} move(s)")
+        for k, v in enumerate(self.move_speeds_rpm):
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"PositionTask: move_speeds_rpm[{k}] = {v!r} rpm must be "
+                                 f"positive")
+        for k, v in enumerate(self.dwells):
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"PositionTask: dwells[{k}] = {v!r} s must be >= 0")
+        for name in ("targets", "move_loads", "dwell_loads"):
+            for k, v in enumerate(getattr(self, name)):
+                if not math.isfinite(v):
+                    raise ValueError(f"PositionTask: {name}[{k}] = {v!r} must be finite")
+        if self.names and len(self.names) != 2 * n + 1:
+            raise ValueError(f"PositionTask: names has {len(self.names)} entries, expected "
+                             f"{2 * n + 1} (dwells and moves in time order)")
+
+    def phases(self, gear_ratio: float = 166.0) -> list[tuple[str, float, float, float,
+                                                            float, float]]:
+        """The phases in time order: (name, start [s], end [s], angle at the start [rad],
+        angle at the end [rad], load torque [N m]). A move lasts its angular distance times
+        `gear_ratio` [1] over its speed."""
+        names = self.names or tuple(
+            f"dwell {k // 2}" if k % 2 == 0 else f"move {k // 2 + 1}"
+            for k in range(2 * len(self.targets) + 1))
+        out, t, angle = [], 0.0, self.start_angle
+        for k in range(2 * len(self.targets) + 1):
+            if k % 2 == 0:
+                dwell = self.dwells[k // 2]
+                out.append((names[k], t, t + dwell, angle, angle, self.dwell_loads[k // 2]))
+                t += dwell
+            else:
+                m = k // 2
+                span = abs(self.targets[m] - angle) * gear_ratio / (self.move_speeds_rpm[m]
+                                                                     * RPM)
+                out.append((names[k], t, t + span, angle, self.targets[m], self.move_loads[m]))
+                t, angle = t + span, self.targets[m]
+        return out
+
+    def duration(self, gear_ratio: float = 166.0) -> float:
+        """Length of the task [s]: all dwells and moves."""
+        return self.phases(gear_ratio)[-1][2]
+
+    def arrival_time(self, gear_ratio: float = 166.0) -> float:
+        """Time [s] at which the desired angle reaches the last location."""
+        return self.phases(gear_ratio)[-2][2]
+
+    def work_cycle(self, gear_ratio: float = 166.0) -> WorkCycle:
+        """The task as time tables: the desired swing angle (linear between the phase
+        boundaries), the desired motor speed (held: the move speed, signed, or 0) and the
+        load torque (held). Zero-length phases are left out of the tables."""
+        phases = [p for p in self.phases(gear_ratio) if p[2] > p[1]]
+        times = [phases[0][1]] + [p[2] for p in phases]
+        angles = [phases[0][3]] + [p[4] for p in phases]
+        speed = [(p[4] - p[3]) * gear_ratio / (p[2] - p[1]) for p in phases]
+        loads = [p[5] for p in phases]
+        return WorkCycle(speed=TimeTable(times, speed + speed[-1:], "hold"),
+                         angle=TimeTable(times, angles, "linear"),
+                         load_torque=TimeTable(times, loads + loads[-1:], "hold"),
+                         duration=float(times[-1]))
+
+    @classmethod
+    def from_csv(cls, text: str, label: str = "position task") -> PositionTask:
+        """Read a task from CSV text: rows of ``phase, target_rad, motor_speed_rpm, dwell_s,
+        load_torque_Nm`` in time order, dwells (``dwell_s``) and moves (``target_rad`` and
+        ``motor_speed_rpm``) alternating, a dwell first and last; ``#`` lines are comments."""
+        rows = list(csv.DictReader(line for line in text.splitlines()
+                                   if line.strip() and not line.startswith("#")))
+        needed = {"phase", "target_rad", "motor_speed_rpm", "dwell_s", "load_torque_Nm"}
+        missing = needed - set(rows[0] if rows else ())
+        if missing:
+            raise ValueError(f"{label}: missing column(s) {sorted(missing)}")
+        targets, speeds, dwells, move_loads, dwell_loads, names = [], [], [], [], [], []
+        for k, row in enumerate(rows):
+            is_dwell = k % 2 == 0
+            cells = {c: (row[c] or "").strip() for c in needed}
+            if is_dwell != bool(cells["dwell_s"]) or is_dwell == bool(cells["target_rad"]):
+                kind = ("a dwell (dwell_s only)" if is_dwell
+                        else "a move (target_rad and motor_speed_rpm)")
+                raise ValueError(f"{label}: row {k + 1} ({cells['phase']!r}) must be {kind}: "
+                                 f"dwells and moves alternate, a dwell first")
+            names.append(cells["phase"])
+            if is_dwell:
+                dwells.append(float(cells["dwell_s"]))
+                dwell_loads.append(float(cells["load_torque_Nm"]))
+            else:
+                targets.append(float(cells["target_rad"]))
+                speeds.append(float(cells["motor_speed_rpm"]))
+                move_loads.append(float(cells["load_torque_Nm"]))
+        if len(rows) % 2 == 0:
+            raise ValueError(f"{label}: the last phase must be a dwell (the hold)")
+        return cls(tuple(targets), tuple(speeds), tuple(dwells), tuple(move_loads),
+                   tuple(dwell_loads), names=tuple(names))
+
+
+def position_task(source: str | Path | None = None) -> PositionTask:
+    """Read a point-to-point position task: ``"point_to_point"`` (the default, the data file
+    ``data/cat320d_position_task.csv``) or the path of a CSV in its format."""
+    name = "point_to_point" if source is None else source
+    if isinstance(name, str) and POSITION_TASKS.get(name):
+        text = resources.files("hydrocomp.library").joinpath(
+            f"data/{POSITION_TASKS[name]}").read_text()
+        return PositionTask.from_csv(text, name)
+    if name == "moving_target":
+        raise ValueError("position_task: 'moving_target' is not a point-to-point task; it is "
+                         "the integral of work_cycle()'s speed (SwingCase(position_task="
+                         "'moving_target'))")
+    path = Path(name)
+    if not path.exists():
+        raise FileNotFoundError(f"position_task: {source!r} is neither a named task "
+                                f"({', '.join(POSITION_TASKS)}) nor an existing file")
+    return PositionTask.from_csv(path.read_text(), str(path))
+
+
 class MotorDisplacementSchedule(Component):
     """Sets the variable motor's swash fraction from an optimal look-up table, indexed by the
     speed ratio w_m/w_p and a torque, with the thesis's pressure override.
@@ -355,6 +513,28 @@ class SwingCase:
     #: 0.2 s filter, as the thesis's table is "based on motor speed and torque" (sec 3.6)) or
     #: "load" (the measured load torque, the table's steady-state meaning).
     schedule_torque: str = "motor"
+    #: The task of a position case when `cycle` is None: ``"point_to_point"`` (the default,
+    #: `position_task()`), ``"moving_target"`` (the integral of the velocity cycle through
+    #: the gear, the previous default) or a `PositionTask`. Velocity cases ignore it.
+    position_task: str | PositionTask = "point_to_point"
+
+
+def case_cycle(case: SwingCase) -> WorkCycle:
+    """The work cycle a case runs: `case.cycle` when given; else, for position control, its
+    `position_task`, and for velocity control the default velocity cycle."""
+    if case.cycle is not None:
+        return case.cycle
+    if case.control != "position":
+        return work_cycle()
+    task = case.position_task
+    if isinstance(task, PositionTask):
+        return task.work_cycle(case.params.gear_ratio)
+    if task not in POSITION_TASKS:
+        raise ValueError(f"SwingCase: position_task must be one of {sorted(POSITION_TASKS)} or "
+                         f"a PositionTask, got {task!r}")
+    if task == "moving_target":
+        return work_cycle()
+    return position_task(task).work_cycle(case.params.gear_ratio)
 
 
 def swing_circuit(case: SwingCase, controller: Component | None = None) -> System:
@@ -373,7 +553,7 @@ def swing_circuit(case: SwingCase, controller: Component | None = None) -> Syste
     """
     if case.control not in ("velocity", "position"):
         raise ValueError(f"control must be 'velocity' or 'position', got {case.control!r}")
-    cycle = case.cycle or work_cycle()
+    cycle = case_cycle(case)
     p = case.params
     s = _assemble(case.motor, p, f"swing_{case.control}_{case.motor}", cycle.load_torque)
     if controller is None:

@@ -24,8 +24,10 @@ from ..simulate import SimulationResult, simulate
 from ..studies.progress import Progress
 from .excavator import (
     ENERGY_TERMS,
+    POSITION_TASKS,
     SwingCase,
     SwingParameters,
+    case_cycle,
     initial_conditions,
     study_gains,
     swing_circuit,
@@ -51,7 +53,7 @@ def run_case(case: SwingCase, out_dir: Path | None = None, rtol: float = 1e-7,
     wall = time.perf_counter()
     model = swing_circuit(case, controller=controller).compile()
     compile_time = time.perf_counter() - wall
-    duration = (case.cycle.duration if case.cycle else 160.0)
+    duration = case_cycle(case).duration
     try:
         res = simulate(model, duration, dt=OUTPUT_STEP, initial=initial_conditions(case.params),
                        rtol=rtol, atol=atol)
@@ -96,7 +98,13 @@ def summarize(case: SwingCase, res: SimulationResult) -> dict[str, Any]:
     unsaturated = (swash > 1e-3) & (swash < 1 - 1e-3)
     at_relief = res["hose.p"] > 0.99 * res.parameters["relief.cracking_pressure"]
     dt = np.diff(res.t, prepend=res.t[0])
-    return {
+    extra: dict[str, Any] = {}
+    if case.control == "position":
+        task = case.position_task
+        extra["position_task"] = ("cycle" if case.cycle is not None
+                                  else task if isinstance(task, str) else "custom")
+        extra["final_location_reached_s"] = final_location_reached(res)
+    return extra | {
         "control": case.control, "motor": case.motor, "duration_s": float(res.t[-1]),
         "E_in_J": e_in, "E_out_J": e_out, "E_load_J": energies["load"],
         "losses_J": {k: v for k, v in energies.items() if k.endswith("_loss")},
@@ -114,6 +122,20 @@ def summarize(case: SwingCase, res: SimulationResult) -> dict[str, Any]:
         "time_at_relief_s": float(np.sum(dt[at_relief])),
         "pump_saturated_fraction": float(1.0 - np.mean(unsaturated)),
     }
+
+
+#: Fraction of the travel from the start to the last desired angle within which a position
+#: drive counts as at the final location (the library's choice; the thesis gives none).
+ARRIVAL_TOLERANCE = 0.05
+
+
+def final_location_reached(res: SimulationResult) -> float:
+    """First time [s] the swing angle comes within `ARRIVAL_TOLERANCE` of the travel to the
+    last desired angle (the drives "achieve the desired position in approximately 80
+    seconds" (sec 5.5)); NaN if it never does."""
+    final, start = res["desired.y"][-1], res["desired.y"][0]
+    near = np.abs(res["swing_angle.angle"] - final) <= ARRIVAL_TOLERANCE * abs(final - start)
+    return float(res.t[np.argmax(near)]) if np.any(near) else float("nan")
 
 
 def plot_case(case: SwingCase, res: SimulationResult, out_dir: Path) -> None:
@@ -199,13 +221,21 @@ def plot_comparison(control: str, results: dict[str, SimulationResult], out_dir:
 DRAG_SETTINGS = {"default": DEFAULT_REGULARIZATION, "raw_zero_swash": RAW_ZERO_SWASH}
 
 
-def run_all(out_dir: Path, drag_settings: tuple[str, ...] = tuple(DRAG_SETTINGS)
-            ) -> dict[str, Any]:
+#: The position tasks the study reports besides the default point-to-point task, by the
+#: key suffix of their cases (``position_fixed_moving_target``, ...).
+POSITION_VARIANTS = ("moving_target",)
+
+
+def run_all(out_dir: Path, drag_settings: tuple[str, ...] = tuple(DRAG_SETTINGS),
+            position_variants: tuple[str, ...] = POSITION_VARIANTS) -> dict[str, Any]:
     """The four cases under each zero-swash drag setting, Table 11 and Table 10 beside the
-    thesis. Plots (per case, and fixed against variable per control mode as in the thesis's
-    Figs 32-33 and 36-43) and trajectories are written for the default setting."""
+    thesis, and the position cases on each task of `position_variants` (``variants`` of each
+    setting, keyed ``position_<motor>_<task>``). Plots (per case, and fixed against variable
+    per control mode as in the thesis's Figs 32-33 and 36-43) and trajectories are written
+    for the default setting."""
     report: dict[str, Any] = {"settings": {}}
-    progress = Progress(4 * len(drag_settings), "demo: work-cycle cases", unit="case")
+    runs = (4 + 2 * len(position_variants)) * len(drag_settings)
+    progress = Progress(runs, "demo: work-cycle cases", unit="case")
     for setting in drag_settings:
         params = SwingParameters(regularization=DRAG_SETTINGS[setting])
         cases: dict[str, Any] = {}
@@ -220,8 +250,17 @@ def run_all(out_dir: Path, drag_settings: tuple[str, ...] = tuple(DRAG_SETTINGS)
             if setting == "default":
                 out_dir.mkdir(parents=True, exist_ok=True)
                 plot_comparison(control, results, out_dir)
+        variants: dict[str, Any] = {}
+        for task in position_variants:
+            for motor in ("fixed", "variable"):
+                summary, _ = run_case(SwingCase("position", motor, params=params,
+                                                position_task=task))
+                summary["position_task"] = task
+                variants[f"position_{motor}_{task}"] = summary
+                progress.update()
         report["settings"][setting] = {
             "cases": cases,
+            "variants": variants,
             "velocity_input_energy_saving_J":
                 cases["velocity_fixed"]["E_in_J"] - cases["velocity_variable"]["E_in_J"],
             "velocity_output_energy_difference_J":
@@ -242,14 +281,24 @@ def format_table(report: dict[str, Any]) -> str:
     settings = list(report["settings"])
     head = "".join(f"{name:>16}" for name in settings)
     lines = ["Cumulative efficiency over the work cycle (Table 11) [%], by zero-swash drag",
-             f"{'case':<28}{head}{'thesis':>9}{'RMS err':>14}{'peak p':>10}"]
+             f"{'case':<38}{head}{'thesis':>9}{'RMS err':>14}{'peak p':>10}"]
     first = report["settings"][settings[0]]["cases"]
     for key, s in first.items():
         efficiencies = [report["settings"][n]["cases"][key]["cumulative_efficiency"]
                         for n in settings]
         values = "".join(f"{100 * e:>15.2f}%" for e in efficiencies)
         lines.append(
-            f"{s['control'] + ' PID, ' + s['motor'] + ' motor':<28}{values}"
+            f"{s['control'] + ' PID, ' + s['motor'] + ' motor':<38}{values}"
+            f"{THESIS_TABLE11[(s['control'], s['motor'])]:>8.2f}%"
+            f"{s['rms_error']:>9.1f} {s['tracking_unit']:<4}"
+            f"{s['peak_pressure_Pa'] / 1e6:>7.1f}MPa")
+    for key, s in report["settings"][settings[0]].get("variants", {}).items():
+        efficiencies = [report["settings"][n]["variants"][key]["cumulative_efficiency"]
+                        for n in settings]
+        values = "".join(f"{100 * e:>15.2f}%" for e in efficiencies)
+        label = f"position PID, {s['motor']} motor, {s['position_task'].replace('_', ' ')}"
+        lines.append(
+            f"{label:<38}{values}"
             f"{THESIS_TABLE11[(s['control'], s['motor'])]:>8.2f}%"
             f"{s['rms_error']:>9.1f} {s['tracking_unit']:<4}"
             f"{s['peak_pressure_Pa'] / 1e6:>7.1f}MPa")
@@ -270,12 +319,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the case's controller: swing speed or swing angle")
     parser.add_argument("--motor", choices=["fixed", "variable"], default="fixed",
                         help="the case's motor: fixed or variable displacement")
+    parser.add_argument("--position-task", choices=sorted(POSITION_TASKS),
+                        default="point_to_point",
+                        help="task of a position case (default: point_to_point, the thesis's "
+                             "moves to predefined locations; moving_target: the integral of "
+                             "the velocity cycle)")
     parser.add_argument("--out", type=Path, default=Path("out/swing"),
                         help="folder for the case's summary.json, trajectories and plots")
 
 
 def run(args: argparse.Namespace) -> int:
-    summary, _ = run_case(SwingCase(args.control, args.motor), args.out)
+    case = SwingCase(args.control, args.motor,
+                     position_task=getattr(args, "position_task", "point_to_point"))
+    summary, _ = run_case(case, args.out)
     print(json.dumps({k: v for k, v in summary.items() if not isinstance(v, dict)}, indent=2))
     print(f"wrote {args.out}")
     return 0 if summary["completed"] else 1

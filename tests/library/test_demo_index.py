@@ -29,10 +29,16 @@ def report() -> dict:
     """A report of run_all's shape with made-up, distinct efficiencies."""
     default = {f"{c}_{m}": _case(c, m, 0.4 + 0.01 * k) for k, (c, m) in enumerate(CASES)}
     faded = {f"{c}_{m}": _case(c, m, 0.5 + 0.01 * k) for k, (c, m) in enumerate(CASES)}
+    variants = {f"position_{m}_moving_target": _case("position", m, 0.6 + 0.01 * k)
+                | {"position_task": "moving_target"} for k, m in enumerate(["fixed", "variable"])}
+    faded_variants = {key: v | {"cumulative_efficiency": v["cumulative_efficiency"] + 0.1}
+                      for key, v in variants.items()}
     return {"settings": {
-        "default": {"cases": default, "velocity_input_energy_saving_J": -229_600.0,
+        "default": {"cases": default, "variants": variants,
+                    "velocity_input_energy_saving_J": -229_600.0,
                     "velocity_output_energy_difference_J": -34_100.0},
-        "raw_zero_swash": {"cases": faded, "velocity_input_energy_saving_J": -233_200.0,
+        "raw_zero_swash": {"cases": faded, "variants": faded_variants,
+                           "velocity_input_energy_saving_J": -233_200.0,
                            "velocity_output_energy_difference_J": -34_100.0}}}
 
 
@@ -47,6 +53,18 @@ def test_table_11_beside_the_thesis_as_docs_model_md_states_it(report):
         assert cells[1:] == [f"{40 + k:.2f} %", f"{50 + k:.2f} %",
                              f"{thesis[f'{control} PID, {motor} motor']:.2f} %",
                              f"12.3 {'rpm' if control == 'velocity' else 'rad'}", "35.8 MPa"]
+
+
+def test_the_moving_target_variant_stands_beside_the_position_rows(report):
+    text = demo.index_text(report)
+    thesis = table_11_percent()
+    for k, motor in enumerate(["fixed", "variable"]):
+        row = next(line for line in text.splitlines()
+                   if line.startswith(f"| position PID, {motor} motor, moving target |"))
+        cells = [cell.strip() for cell in row.strip("|").split("|")]
+        assert cells[1:4] == [f"{60 + k:.2f} %", f"{70 + k:.2f} %",
+                              f"{thesis[f'position PID, {motor} motor']:.2f} %"]
+    assert "point-to-point" in text and 'position_task="moving_target"' in text
 
 
 def test_table_10_beside_the_thesis(report):

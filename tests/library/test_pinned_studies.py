@@ -1,16 +1,21 @@
 """The studies' figures pinned to recorded values, the thesis's beside them.
 
 The recorded values are this library's own results (the default work cycle of
-`hydrocomp/library/data/cat320d_work_cycle.csv`, the default gains and laws, simulated at
-rtol = atol = 1e-7); a change of the model, the cycle or the integration moves them, and
-then this test fails and the figures are recorded again on purpose, with the README and
-docs/model.md. The thesis's figures (docs/model.md §7, Table 11) stand beside each, with
-the gap written down: the gap is data, not something the test asserts away.
+`hydrocomp/library/data/cat320d_work_cycle.csv` for velocity control, the point-to-point task
+of `cat320d_position_task.csv` for position control and, beside it, the moving target, the
+integral of the velocity cycle; the default gains and laws, simulated at rtol = atol = 1e-7);
+a change of the model, the cycle or the integration moves them, and then this test fails and
+the figures are recorded again on purpose, with the README and docs/explanation/
+thesis_study.md (whose figures are checked against these pins below). The thesis's figures
+(docs/model.md §7, Table 11) stand beside each, with the gap written down: the gap is data,
+not something the test asserts away.
 """
 
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,32 +24,49 @@ from scipy.integrate import cumulative_trapezoid
 from hydrocomp.library.excavator import SwingCase
 from hydrocomp.library.swing_study import run_case
 
-from ..model_doc import table_11_percent
+from ..model_doc import table_10_saving_kj, table_11_percent
 
-#: case -> (recorded: input energy [J], cumulative efficiency E_out/E_in [1], peak line
-#: pressure [Pa], final swing angle [rad]; Table 11 [%]; the gap in points, ours - thesis)
+ROOT = Path(__file__).resolve().parents[2]
+
+#: (control, motor, position task) -> (recorded: input energy [J], cumulative efficiency
+#: E_out/E_in [1], peak line pressure [Pa], final swing angle [rad]; Table 11 [%]; the gap
+#: in points, ours - thesis). The velocity cases ignore the task.
 SWING = {
-    ("velocity", "fixed"): ((4430492.5457, 0.507754907, 35762288.36, 119.1122613),
-                            49.53, +1.25),
-    ("velocity", "variable"): ((4660087.2248, 0.490063767, 35768124.74, 120.2767997),
-                               50.83, -1.82),
-    ("position", "fixed"): ((3743320.1421, 0.522182413, 11995626.53, 107.7850718),
-                            74.08, -21.86),
-    ("position", "variable"): ((3694900.5933, 0.502136288, 35114393.87, 109.8655234),
-                               71.65, -21.44),
+    ("velocity", "fixed", "point_to_point"): (
+        (4430491.484, 0.507754941, 35762288.36, 119.1122648), 49.53, +1.25),
+    ("velocity", "variable", "point_to_point"): (
+        (4660087.476, 0.4900637723, 35768124.74, 120.2768003), 50.83, -1.82),
+    ("position", "fixed", "point_to_point"): (
+        (1316221.967, 0.02056919748, 10000000.0, 7.970442272), 74.08, -72.02),
+    ("position", "variable", "point_to_point"): (
+        (1843386.071, 0.01069105317, 33144414.72, 5.275098021), 71.65, -70.58),
+    ("position", "fixed", "moving_target"): (
+        (3743320.395, 0.5221826678, 11995626.52, 107.7850917), 74.08, -21.86),
+    ("position", "variable", "moving_target"): (
+        (3694896.662, 0.5021368039, 35114397.94, 109.8654295), 71.65, -21.44),
 }
-#: relative tolerance of the pins: the integration's own reproducibility is far tighter
-#: (rtol 1e-7); this leaves room for other BLAS and CasADi builds, not for model changes
-PIN = 1e-5
+#: Relative tolerance of the pins. The figures' own precision is the integration's: between
+#: rtol = atol = 1e-7 (the study's) and 1e-9 they move by at most 9e-6 relative (measured on
+#: these six cases: the peak pressures, sampled on the 20 ms output grid, and the variable
+#: motor's point-to-point figures, most; the energies by 1e-6 at most). A pin tighter than
+#: that would fail on any change of the integrator's step sequence that leaves the model
+#: alone; ten times it lets such changes and other BLAS and CasADi builds pass, while a
+#: change of the model by 1e-4 fails.
+PIN = 1e-4
 GEAR_RATIO = 166.0  # docs/model.md §5
+
+
+def _ids(cases):
+    return ["-".join(c) for c in cases]
 
 
 @pytest.fixture(scope="module")
 def swing_runs():
-    return {case: run_case(SwingCase(*case)) for case in SWING}
+    return {case: run_case(SwingCase(case[0], case[1], position_task=case[2]))
+            for case in SWING}
 
 
-@pytest.mark.parametrize("case", list(SWING), ids=["-".join(c) for c in SWING])
+@pytest.mark.parametrize("case", list(SWING), ids=_ids(SWING))
 def test_swing_case_figures_are_the_recorded_ones(swing_runs, case):
     summary, res = swing_runs[case]
     (e_in, efficiency, peak, angle), _, _ = SWING[case]
@@ -55,22 +77,79 @@ def test_swing_case_figures_are_the_recorded_ones(swing_runs, case):
     assert res["swing_angle.angle"][-1] == pytest.approx(angle, rel=PIN)
 
 
-@pytest.mark.parametrize("case", list(SWING), ids=["-".join(c) for c in SWING])
+@pytest.mark.parametrize("case", list(SWING), ids=_ids(SWING))
 def test_the_gear_turns_the_swing_angle_by_the_motor_angle_over_the_ratio(swing_runs, case):
     """theta = (integral of w_m dt) / N (docs/model.md §5), the motor angle integrated here
-    from the recorded motor speed (trapezoids on the 20 ms output grid)."""
+    from the recorded motor speed (trapezoids on the 20 ms output grid). The tolerance is
+    the trapezoids' own error, estimated by Richardson from the same sum on every other
+    sample (the error falls with the step squared: e(h) ~ (T(h) - T(2h)) / 3), three times
+    over, plus 1e-7 of the travel for the integration's tolerance."""
     _, res = swing_runs[case]
-    motor_angle = cumulative_trapezoid(res["motor_speed.w"], res.t, initial=0.0)
-    assert motor_angle[-1] > 100 * 2 * math.pi  # the motor turned many times
-    np.testing.assert_allclose(res["swing_angle.angle"], motor_angle / GEAR_RATIO,
-                               rtol=0, atol=1e-6 * motor_angle[-1] / GEAR_RATIO)
+    w, t = res["motor_speed.w"], res.t
+    motor_angle = cumulative_trapezoid(w, t, initial=0.0)
+    assert motor_angle[-1] > 2 * 2 * math.pi  # the motor turned several times
+    coarse = cumulative_trapezoid(w[::2], t[::2], initial=0.0)
+    trapezoid_error = np.max(np.abs(motor_angle[::2] - coarse)) / 3
+    travel = cumulative_trapezoid(np.abs(w), t)[-1]
+    np.testing.assert_allclose(res["swing_angle.angle"], motor_angle / GEAR_RATIO, rtol=0,
+                               atol=(3 * trapezoid_error + 1e-7 * travel) / GEAR_RATIO)
 
 
 def test_the_thesis_column_is_table_11_and_the_gap_is_written_down():
     thesis = table_11_percent()
-    for (control, motor), ((_, efficiency, _, _), table_11, gap) in SWING.items():
+    for (control, motor, _), ((_, efficiency, _, _), table_11, gap) in SWING.items():
         assert table_11 == thesis[f"{control} PID, {motor} motor"]
         assert gap == pytest.approx(round(100 * efficiency - table_11, 2), abs=1e-9)
+
+
+def _efficiency(control: str, motor: str, task: str = "point_to_point") -> str:
+    return f"{100 * SWING[(control, motor, task)][0][1]:.2f}"
+
+
+def test_the_readme_states_the_pinned_table_11():
+    """The README's study paragraph gives ours against the thesis's Table 11 for the four
+    default cases, and the moving-target variant's position figures: the pins, rounded."""
+    text = " ".join(ROOT.joinpath("README.md").read_text().split())
+    thesis = table_11_percent()
+    for control, motor, where in (("velocity", "fixed", "velocity control, fixed motor"),
+                                  ("velocity", "variable", "velocity, variable motor"),
+                                  ("position", "fixed", "position, fixed"),
+                                  ("position", "variable", "position, variable")):
+        phrase = (f"{_efficiency(control, motor)} against "
+                  f"{thesis[f'{control} PID, {motor} motor']:.2f} % ({where}")
+        assert phrase in text, phrase
+    moving = (f"{_efficiency('position', 'fixed', 'moving_target')} / "
+              f"{_efficiency('position', 'variable', 'moving_target')} %")
+    assert moving in text, moving
+
+
+def test_the_thesis_study_page_states_the_pinned_tables_10_and_11():
+    """docs/explanation/thesis_study.md's Table 11 rows (default column) and Table 10 row are
+    the pins, rounded as the page prints them."""
+    text = ROOT.joinpath("docs", "explanation", "thesis_study.md").read_text()
+    rows = {
+        ("velocity", "fixed", "point_to_point"): "velocity PID, fixed motor",
+        ("velocity", "variable", "point_to_point"): "velocity PID, variable motor",
+        ("position", "fixed", "point_to_point"): "position PID, fixed motor",
+        ("position", "variable", "point_to_point"): "position PID, variable motor",
+        ("position", "fixed", "moving_target"): "position PID, fixed motor, moving target",
+        ("position", "variable", "moving_target"):
+            "position PID, variable motor, moving target",
+    }
+    for case, label in rows.items():
+        (e_in, efficiency, _, _), table_11, _ = SWING[case]
+        row = re.search(rf"^\| {re.escape(label)} \| ([^|]+) \|[^|]*\| ([^|]+) \| ([^|]+) \|",
+                        text, flags=re.M)
+        assert row, label
+        assert row.group(1).strip() == f"{100 * efficiency:.2f} %", label
+        assert row.group(2).strip() == f"{table_11:.2f} %", label
+        assert row.group(3).strip() == f"{e_in / 1e3:.0f}", label
+    saving = (SWING[("velocity", "fixed", "point_to_point")][0][0]
+              - SWING[("velocity", "variable", "point_to_point")][0][0])
+    row = re.search(r"^\| input energy saved \| ([^|]+) \|[^|]*\| ([^|]+) \|", text,
+                    flags=re.M)
+    assert row.group(1).strip() == f"{saving / 1e3:+.1f} kJ"
+    assert row.group(2).strip() == f"+{table_10_saving_kj():.1f} kJ"
 
 
 #: robust study (docs/model.md §6, docs/robust.md): design -> recorded achieved H-infinity

@@ -35,6 +35,13 @@ def results():
     return {(c, m): run_case(SwingCase(c, m)) for c, m in CASES}
 
 
+@pytest.fixture(scope="module")
+def moving_target():
+    """The position cases on the moving target, the integral of the velocity cycle."""
+    return {m: run_case(SwingCase("position", m, position_task="moving_target"))
+            for m in ("fixed", "variable")}
+
+
 @pytest.mark.parametrize("control,motor", CASES)
 def test_energy_balance_closes(results, control, motor):
     summary, _ = results[(control, motor)]
@@ -76,8 +83,8 @@ def test_velocity_drive_saturates_in_the_fast_phases(results, motor):
 
 
 @pytest.mark.parametrize("motor", ["fixed", "variable"])
-def test_position_pid_follows_the_moving_target_without_saturating(results, motor):
-    summary, res = results[("position", motor)]
+def test_position_pid_follows_the_moving_target_without_saturating(moving_target, motor):
+    summary, res = moving_target[motor]
     # Figs 32-33, sec 5.3: the position PIDs do not reach the pump's saturation limit.
     assert np.max(res["pump.swash_fraction"]) < 1 - 1e-3
     # The target ends at 111 rad (integral of the cycle through the gear, its header). The
@@ -90,12 +97,44 @@ def test_position_pid_follows_the_moving_target_without_saturating(results, moto
     assert abs(lag[-1]) < 0.05 * res["desired.y"][-1]
 
 
-def test_variable_motor_at_full_swash_within_seconds_under_position_control(results):
-    # Sec 5.3: "In approximately 3.5 seconds, the motor swash plate angle of the variable
+def test_variable_motor_at_full_swash_within_seconds_on_the_moving_target(moving_target):
+    # Sec 5.5: "In approximately 3.5 seconds, the motor swash plate angle of the variable
     # displacement motor model reaches its maximum limit of 17 degrees."
-    _, res = results[("position", "variable")]
+    _, res = moving_target["variable"]
     angle = np.degrees(res["motor.swash_angle"])
     assert res.t[np.argmax(angle > 16.9)] < 5.0
+
+
+def test_variable_motor_stays_small_until_the_loaded_swing_on_the_point_to_point_task(
+        results):
+    # On the point-to-point task the slow, lightly loaded dig dwell keeps the schedule on
+    # Table 3's small displacements (0.25 row: 0.07857 at 10 N m, 0.1071 at 25 N m, sec
+    # 3.6), so the motor does not reach 17 deg "In approximately 3.5 seconds" (sec 5.5) as
+    # the thesis's does; it reaches it in the loaded swing (200 N m, Table 3: 1 from 150 N m
+    # on), which starts at 24 s (data/cat320d_position_task.csv).
+    _, res = results[("position", "variable")]
+    angle = np.degrees(res["motor.swash_angle"])
+    first = res.t[np.argmax(angle > 16.9)]
+    assert np.max(angle[res.t < 20.0]) < 0.5 * 17.0
+    assert 24.0 <= first < 32.0
+
+
+@pytest.mark.parametrize("motor", ["fixed", "variable"])
+def test_position_pid_on_the_point_to_point_task_is_slow_and_unsaturated(results, motor):
+    summary, res = results[("position", motor)]
+    # Figs 32-33, sec 5.4: the position PIDs do not reach the pump's saturation limit.
+    assert np.max(res["pump.swash_fraction"]) < 1 - 1e-3
+    # "typically carried out under slow moving conditions" (sec 2.7): the motor stays below
+    # the velocity cycle's slow phases (500 rpm) throughout, and its mean speed below a
+    # fifth of the velocity case's on the same motor.
+    velocity = results[("velocity", motor)][1]
+    assert np.max(np.abs(res["motor_speed.w"])) < 500 * RPM
+    assert (np.mean(np.abs(res["motor_speed.w"]))
+            < 0.2 * np.mean(np.abs(velocity["motor_speed.w"])))
+    # The desired angle ends at the dig site, 2 pi (a full turn, sec 2.6); the drive comes
+    # within 5 % of the travel of it after the target arrives there at 80 s.
+    assert res["desired.y"][-1] == pytest.approx(2 * math.pi)
+    assert summary["final_location_reached_s"] > 80.0
 
 
 def test_variable_motor_follows_the_table_and_the_pressure_override(results):
@@ -273,9 +312,10 @@ def test_study_report_tables_10_and_11(results, tmp_path, monkeypatch):
     # what is checked is the bookkeeping of `run_all` and the text of `format_table`.
     calls, plotted = [], []
 
-    def case_of_the_fixture(case, folder):
+    def case_of_the_fixture(case, folder=None):
         calls.append((case.params.regularization, case.control, case.motor, folder))
-        return results[(case.control, case.motor)]
+        summary, res = results[(case.control, case.motor)]
+        return dict(summary), res
 
     def comparison(control, runs, out_dir):
         plotted.append((control, calls[-1][0], sorted(runs), out_dir))
@@ -284,7 +324,13 @@ def test_study_report_tables_10_and_11(results, tmp_path, monkeypatch):
     monkeypatch.setattr(swing_study, "plot_comparison", comparison)
     report = swing_study.run_all(tmp_path)
     # Trajectories and figures for the default zero-swash drag setting only (its docstring).
-    assert [c[3] for c in calls] == [tmp_path / f"{c}_{m}" for c, m in CASES] + [None] * 4
+    # Per setting: the four cases, then the position cases on the moving target.
+    assert [c[3] for c in calls] == ([tmp_path / f"{c}_{m}" for c, m in CASES] + [None] * 2
+                                     + [None] * 6)
+    variants = report["settings"]["default"]["variants"]
+    assert sorted(variants) == ["position_fixed_moving_target",
+                                "position_variable_moving_target"]
+    assert {v["position_task"] for v in variants.values()} == {"moving_target"}
     assert plotted == [(control, DEFAULT_REGULARIZATION, ["fixed", "variable"], tmp_path)
                        for control in ("velocity", "position")]
     assert report == json.loads((tmp_path / "summary.json").read_text())

@@ -22,6 +22,7 @@ from hydrocomp.library.excavator import (
     SwingCase,
     SwingParameters,
     initial_conditions,
+    position_task,
     swing_circuit,
     swing_plant,
     work_cycle,
@@ -91,12 +92,89 @@ def test_position_target_is_the_continuous_integral_of_the_speed():
     # Fig 36's axis, "Excavator Position (rad)" 0-120: the target ends between 100 and 120.
     assert 100.0 < cycle.target_angle(160.0) <= 120.0
     # The circuit integrates the same target as a state: continuous, and equal to it.
-    model = swing_circuit(SwingCase("position", "fixed")).compile()
+    model = swing_circuit(SwingCase("position", "fixed",
+                                    position_task="moving_target")).compile()
     res = simulate(model, 160.0, dt=0.05, initial=initial_conditions())
     desired = res["desired.y"]
     np.testing.assert_allclose(desired, cycle.target_angle(res.t), atol=1e-4)
     # No jump: between samples it moves at most (top speed / gear) x sample time.
     assert np.max(np.abs(np.diff(desired))) <= 2000 * RPM / 166.0 * 0.05 * (1 + 1e-3)
+
+
+def test_position_task_rests_on_the_thesis_passages_its_header_cites():
+    task = position_task()
+    # Table 9's initial motor position (0 rad) and load torque (25 N m); sec 2.6: the dump
+    # site a quarter turn on, the dig site a full turn (360 deg) on; sec 5.5: the final
+    # location at 80 s; Figs 36-39: 160 s.
+    assert task.start_angle == 0.0 and task.dwell_loads[0] == 25.0
+    assert task.targets == pytest.approx((math.pi / 2, 2 * math.pi))
+    assert task.arrival_time(PARAMS.gear_ratio) == pytest.approx(80.0)
+    assert task.duration(PARAMS.gear_ratio) == pytest.approx(160.0)
+    # Slow: below the velocity cycle's slow phases (500 rpm, its header); the disturbance
+    # (200 N m, Fig 7's axis top) on the loaded swing only, 25 N m elsewhere.
+    assert max(task.move_speeds_rpm) < work_cycle().speed.values.min() / RPM
+    assert task.move_loads == (200.0, 25.0)
+    assert set(task.dwell_loads) == {25.0}
+    assert task.names == ("dig", "loaded_swing", "dump", "empty_return", "hold")
+
+
+def test_position_task_tables_are_its_phases():
+    task = position_task()
+    cycle = task.work_cycle(PARAMS.gear_ratio)
+    # By hand: dwell 24 s; pi/2 rad at 311.25 rpm through 166:1 takes
+    # (pi/2) 166 / (311.25 pi/30) = 8.0 s; dwell 24 s; 3 pi/2 rad takes 24.0 s; hold 80 s.
+    np.testing.assert_allclose(cycle.angle.times, [0, 24, 32, 56, 80, 160], atol=1e-9)
+    np.testing.assert_allclose(cycle.angle.values, [0, 0, math.pi / 2, math.pi / 2,
+                                                    2 * math.pi, 2 * math.pi], atol=1e-12)
+    assert cycle.angle.interpolation == "linear" and cycle.duration == pytest.approx(160.0)
+    assert cycle.target_angle(28.0) == pytest.approx(math.pi / 4)  # mid loaded swing
+    # The load, held from each phase's start.
+    np.testing.assert_array_equal(cycle.load_torque([0.0, 23.9, 24.0, 31.9, 32.0, 70.0, 159.0]),
+                                  [25, 25, 200, 200, 25, 25, 25])
+    # The desired motor speed during the moves, 0 in the dwells.
+    np.testing.assert_allclose(cycle.speed([10.0, 28.0, 40.0, 60.0, 100.0]) / RPM,
+                               [0, 311.25, 0, 311.25, 0], atol=1e-9)
+
+
+def test_a_study_varies_the_task_through_its_dataclass():
+    task = dataclasses.replace(position_task(), targets=(math.pi, 2 * math.pi),
+                               move_speeds_rpm=(622.5, 622.5), dwells=(10.0, 5.0, 20.0))
+    # pi rad at 622.5 rpm through 166:1 takes pi 166 / (622.5 pi / 30) = 8 s, twice.
+    assert task.arrival_time(PARAMS.gear_ratio) == pytest.approx(10 + 8 + 5 + 8)
+    case = SwingCase("position", "fixed", position_task=task)
+    res = simulate(swing_circuit(case).compile(), task.duration(), dt=0.5,
+                   initial=initial_conditions())
+    np.testing.assert_allclose(res["desired.y"], task.work_cycle().angle(res.t), atol=1e-9)
+    # The load torque at the motor shaft is the task's, held from each phase's start.
+    np.testing.assert_allclose(res["load.flange.tau"], task.work_cycle().load_torque(res.t),
+                               rtol=1e-12)
+
+
+@pytest.mark.parametrize("change,message", [
+    ({"dwells": (1.0, 2.0)}, r"dwells has 2 values, expected 3 for 2 move\(s\)"),
+    ({"move_speeds_rpm": (311.25, 0.0)}, r"move_speeds_rpm\[1\] = 0.0 rpm must be positive"),
+    ({"dwells": (24.0, -1.0, 80.0)}, r"dwells\[1\] = -1.0 s must be >= 0"),
+    ({"targets": (), "move_speeds_rpm": (), "move_loads": (), "dwells": (1.0,),
+      "dwell_loads": (25.0,), "names": ()}, "targets is empty"),
+])
+def test_position_task_refuses_bad_parameters(change, message):
+    with pytest.raises(ValueError, match=message):
+        dataclasses.replace(position_task(), **change)
+
+
+def test_position_task_names_and_files(tmp_path):
+    with pytest.raises(ValueError, match="position_task must be one of"):
+        swing_circuit(SwingCase("position", "fixed", position_task="somewhere"))
+    with pytest.raises(FileNotFoundError, match="neither a named task"):
+        position_task(tmp_path / "none.csv")
+    bad = tmp_path / "bad.csv"
+    bad.write_text("phase,target_rad,motor_speed_rpm,dwell_s,load_torque_Nm\n"
+                   "dig,1.0,300,,25\n")
+    with pytest.raises(ValueError, match=r"row 1 \('dig'\) must be a dwell"):
+        position_task(bad)
+    # The velocity cases ignore the task.
+    assert swing_circuit(SwingCase("velocity", "fixed", position_task="moving_target")).name \
+        == "swing_velocity_fixed"
 
 
 def test_held_targets_cycle_is_kept_as_an_alternative():
