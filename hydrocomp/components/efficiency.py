@@ -364,6 +364,13 @@ class Regularization:
         speed_scale: [rad/s] speed floor in the law and width of the speed sign.
         fraction_floor: [1] swash-fraction floor in the law.
         loss_limit: [1] loss fraction up to which a dividing efficiency follows the law.
+            The default 0.5 is the edge of the range the thesis's law was fitted in: its
+            coefficients come from points "as shown by the markers" (sec 3.2) on Figs 13-14,
+            whose efficiency axes run from 0.5 to 1. Table 3 uses the law beyond it (dividing
+            loss fractions up to 0.755, at 7 of its 40 cells), and where the swing cycle's
+            fixed motor dumps the raw law is negative (pump eta_t about -0.34); the
+            continuation there, and with it the sign of Table 10, rests on this value and
+            on nothing in the thesis (docs/model.md §3, where the law holds).
         limit_width: [1] smoothing width at `loss_limit`.
         loss_width: [1] smoothing width of the cap at eta = 1.
         drag_cutoff: [1] swash fraction below which a dividing loss (pump torque, motor
