@@ -260,3 +260,17 @@ def test_pump_at_zero_swash_drags_what_the_regularization_states(regularization)
     np.testing.assert_allclose(res["pump.torque"], expected, rtol=1e-9, atol=1e-12)
     if regularization.drag_cutoff == 0:
         assert np.min(res["pump.torque"]) > 37.0  # Cc mu w D / (1 - 0.5) at 2000 rpm
+
+
+def test_the_swing_command_takes_the_position_task():
+    import argparse
+
+    from hydrocomp.library import swing_study
+
+    parser = argparse.ArgumentParser()
+    swing_study.add_arguments(parser)
+    assert parser.parse_args([]).position_task == "point_to_point"
+    args = parser.parse_args(["--control", "position", "--position-task", "moving_target"])
+    assert args.position_task == "moving_target"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--position-task", "nowhere"])
