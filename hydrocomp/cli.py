@@ -34,6 +34,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
               "from a TOML file, serially, on a process pool or on Dask"),
     "reconcile": ("hydrocomp.library.reconciliation", "the reconstruction's unknowns as "
                   "factors: Sobol indices of Tables 10-11 and a calibration against them"),
+    "closed-circuit": ("hydrocomp.library.closed_circuit_study", "the swing in open, closed "
+                       "and accumulator circuits driven by a diesel engine: energy and fuel"),
     "robust": ("hydrocomp.library.robust_study", "robust control: uncertainty weights, H-infinity "
                "synthesis, mu analysis, the robust controller in the work cycle"),
 }
