@@ -1,8 +1,9 @@
 """The thesis's chapter 5 study: four work-cycle cases (velocity/position control x
 fixed/variable motor), their energy accounts and Tables 10-11 beside the thesis's figures.
 
-CLI: ``hydrocomp swing --control velocity --motor variable --out DIR`` runs one case;
-``hydrocomp demo`` runs all four.
+CLI: ``hydrocomp swing --control velocity --motor variable --out DIR`` runs one case
+(``--position-task moving_target`` puts a position case on the moving target instead of the
+point-to-point task); ``hydrocomp demo`` runs all four and the moving-target variant.
 """
 
 from __future__ import annotations
