@@ -200,6 +200,10 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
     if n < 1 or abs(n * dt - horizon) > 1e-9 * horizon:
         raise ArgumentError(f"optimal cycle: dt = {dt:g} s does not divide the horizon "
                             f"t_end = {horizon:g} s")
+    if abs(band_dt / dt - round(band_dt / dt)) > 1e-9 * band_dt / dt:
+        raise ArgumentError(f"optimal cycle: dt = {dt:g} s does not divide the band grid "
+                            f"{band_dt:g} s on which the PID's controls are held (the start "
+                            f"point); choose a dt that does, or band_dt = dt")
     case = SwingCase(control, motor, cycle=cycle, params=params or SwingParameters())
     if pid is None:
         _, pid = run_case(case)

@@ -146,3 +146,12 @@ def test_optimal_cycle_prints_ipopt_progress(tmp_path, capsys):
     # IPOPT's own count, summed over its runs, is the summary's
     assert sum(last_of_run.values()) == summary["ipopt_iterations"]
     assert float(found[-1].group(4)) < 1e-6  # the optimum is feasible
+
+
+def test_an_optimal_cycle_grid_that_misses_the_band_grid_is_one_line_before_any_run(capsys):
+    # 0.5 s does not divide the 0.1 s grid the PID's controls are held on
+    assert cli.main(["optimal-cycle", "--t-end", "1", "--dt", "0.5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["hydrocomp optimal-cycle: error: optimal cycle: dt = 0.5 s does not "
+                   "divide the band grid 0.1 s on which the PID's controls are held (the "
+                   "start point); choose a dt that does, or band_dt = dt"]
