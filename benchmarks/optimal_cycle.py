@@ -60,7 +60,8 @@ def main() -> None:
     parser.add_argument("--windows", type=float, default=0.0,
                         help="also solve the cycle in independent windows of this width [s]")
     args = parser.parse_args()
-    _, pid = run_case(SwingCase(args.control, args.motor))
+    # The optimum is solved on work_cycle() (the moving target for position control).
+    _, pid = run_case(SwingCase(args.control, args.motor, position_task="moving_target"))
     if args.windows:
         print(f"{'window [s]':>12}{'iter':>6}{'time [s]':>10}{'E_in [kJ]':>11}"
               f"{'held PID [kJ]':>15}  status")
