@@ -108,7 +108,7 @@ class IpoptProgress:
         return {"output_file": str(self.log), "file_print_level": 5}
 
     def __enter__(self) -> IpoptProgress:
-        if self._settings.quiet:
+        if self._settings.quiet or not hasattr(os, "mkfifo"):  # no named pipes: no progress
             return self
         self._directory = Path(tempfile.mkdtemp(prefix="hydrocomp_ipopt_"))
         os.mkfifo(self.log)
