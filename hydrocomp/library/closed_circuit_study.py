@@ -70,7 +70,6 @@ from ..components.mechanics import (
     TorqueSensor,
 )
 from ..components.prime_movers import (
-    GRAM_PER_KWH,
     ILLUSTRATIVE_BSFC,
     ILLUSTRATIVE_BSFC_SPEED,
     ILLUSTRATIVE_BSFC_TORQUE,
@@ -383,12 +382,14 @@ class RegenerationLogic(Component):
         self.output("boost", unit_clamp((w_d - w - self.dead_band) / self.band), unit="1")
 
 
-#: The accumulator of the ``accumulator`` circuit (the library's assumption, sized so that
-#: one braking from 2000 to 500 rpm, some 150 kJ of kinetic energy less the load's work and
-#: the losses, stays below its bottoming-out rating): 20 L of nitrogen precharged to 5 MPa.
-#: It starts empty, at its precharge, and may empty when it boosts: its run-empty rating
-#: then warns (a design would keep its lowest pressure above the precharge).
-ACCUMULATOR = {"precharge_pressure": 5.0e6, "gas_volume": 20.0e-3, "polytropic_exponent": 1.4}
+#: The accumulator of the ``accumulator`` circuit (the library's assumption): 20 L of
+#: nitrogen precharged to 8 MPa. Of the precharges 5, 8 and 12 MPa tried on the cycle, 8 MPa
+#: returned the most (82 kJ of 115 kJ taken in): at 5 MPa the gas keeps its energy below the
+#: line's pressure during the next acceleration (34 of 96 kJ returned); at 12 MPa the
+#: metering braking never lifts the motor's outlet to the precharge (nothing stored). It
+#: starts empty, at its precharge, and may empty when it boosts: its run-empty rating then
+#: warns (a design would keep its lowest pressure above the precharge).
+ACCUMULATOR = {"precharge_pressure": 8.0e6, "gas_volume": 20.0e-3, "polytropic_exponent": 1.4}
 
 
 def _swing_mechanics(s: System, p: SwingParameters, load: TimeTable) -> None:
@@ -597,9 +598,8 @@ def circuit(name: str, cycle: WorkCycle | None = None,
 def applicable(circuit_name: str, cycle_name: str) -> str | None:
     """Why a circuit cannot run a cycle, or None if it can."""
     if cycle_name == "reversing" and circuit_name != "closed":
-        return ("not applicable: the open circuit's pump swash is in [0, 1] and the motor's "
-                "inlet is always the pump's line, so the swing cannot reverse without a "
-                "directional valve")
+        # The pump's swash is in [0, 1] and the motor's inlet is always the pump's line.
+        return "not applicable: a one-way pump, and no directional valve to reverse the motor"
     return None
 
 
@@ -708,21 +708,6 @@ def summarize(circuit_name: str, cycle_name: str, res: SimulationResult) -> dict
     return summary
 
 
-def fuel_from_map(res: SimulationResult, eng: DieselEngine | None = None) -> np.ndarray:
-    """Cumulative fuel [kg] on the trajectory by the trapezoid rule over the output times:
-    bsfc(w, T) T w from `eng`'s own table (default `engine()`) through scipy's
-    RegularGridInterpolator, arguments clamped to the grid as the engine clamps them."""
-    from scipy.interpolate import RegularGridInterpolator
-
-    eng = eng or engine()
-    table = RegularGridInterpolator((eng.bsfc_speed, eng.bsfc_torque), eng.bsfc_table)
-    w, torque = res["engine.w"], res["engine.torque"]
-    points = np.column_stack([np.clip(w, eng.bsfc_speed[0], eng.bsfc_speed[-1]),
-                              np.clip(torque, eng.bsfc_torque[0], eng.bsfc_torque[-1])])
-    flow = table(points) * GRAM_PER_KWH * torque * w
-    return np.concatenate([[0.0], np.cumsum(np.diff(res.t) * (flow[1:] + flow[:-1]) / 2)])
-
-
 # ------------------------------------------------------------------------- the study
 #: The columns of the table: (key, header, factor to the unit of the header).
 TABLE_COLUMNS = (
@@ -733,16 +718,18 @@ TABLE_COLUMNS = (
 )
 
 
-def run_all(out_dir: Path | None = None, figures: bool = True) -> dict[str, Any]:
+def run_all(out_dir: Path | None = None, figures: bool = True,
+            results: dict[str, SimulationResult] | None = None) -> dict[str, Any]:
     """Every circuit on every cycle it can run (the others with their reason), with the
     differences against the thesis's open circuit on the one-way cycle; writes
     ``closed_circuit.csv``, ``closed_circuit.md``, ``summary.json`` and the figures when
-    `out_dir` is given."""
+    `out_dir` is given. `results`, when given, receives the trajectories by case key
+    (``closed_reversing``)."""
     runs = [(c, k) for k in CYCLES for c in CIRCUITS]
     progress = Progress(sum(applicable(c, k) is None for c, k in runs),
                         "closed-circuit: swing cases", unit="case")
     report: dict[str, Any] = {"cases": {}, "not_applicable": {}}
-    results: dict[str, SimulationResult] = {}
+    results = {} if results is None else results
     for c, k in runs:
         reason = applicable(c, k)
         if reason:
