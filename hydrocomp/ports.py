@@ -34,7 +34,8 @@ from .variables import Owner, Variable
 
 @dataclass(frozen=True)
 class PortField:
-    """One variable of a connector: its name, unit, description, start and nominal value."""
+    """One variable of a connector: its name, unit, description, start and nominal value,
+    and the unit its values are shown in (`Variable.display_unit`)."""
 
     name: str
     unit: str
@@ -43,6 +44,7 @@ class PortField:
     nominal: float = 1.0
     min: float = -math.inf
     max: float = math.inf
+    display_unit: str = ""
 
 
 class Port:
@@ -83,6 +85,7 @@ class Port:
                 is_flow=field in self.flows,
                 min=field.min,
                 max=field.max,
+                display_unit=field.display_unit,
             )
 
     def __getattr__(self, item: str) -> ca.SX:
@@ -114,8 +117,9 @@ class HydraulicPort(Port):
     # Pressures are gauge: below -1 standard atmosphere the oil would be at negative absolute
     # pressure (it cavitates first), which the result monitors report.
     potentials = (PortField("p", "Pa", "pressure (gauge)", start=1.0e5, nominal=1.0e7,
-                            min=-ABSOLUTE_ZERO_GAUGE),)
-    flows = (PortField("q", "m3/s", "volume flow rate into the component", nominal=1.0e-3),)
+                            min=-ABSOLUTE_ZERO_GAUGE, display_unit="bar"),)
+    flows = (PortField("q", "m3/s", "volume flow rate into the component", nominal=1.0e-3,
+                       display_unit="L/min"),)
 
 
 class Flange(Port):
@@ -123,7 +127,8 @@ class Flange(Port):
     component."""
 
     domain = "rotational"
-    potentials = (PortField("w", "rad/s", "absolute angular speed", nominal=100.0),)
+    potentials = (PortField("w", "rad/s", "absolute angular speed", nominal=100.0,
+                            display_unit="rpm"),)
     flows = (PortField("tau", "N.m", "torque acting on the component", nominal=100.0),)
 
 

@@ -117,6 +117,9 @@ def test_results_in_the_components_display_units(tmp_path):
                    inputs={"pump.swash_fraction": 0.1},
                    initial={"hose.p": 1e6, "shaft.w": 150.0})
     assert res.display_units["shaft.w"] == "rpm" and res.display_units["hose.p"] == "bar"
+    # port variables too: pressures in bar, flows in L/min, speeds in rpm
+    assert (res.display_units["pump.port_b.p"], res.display_units["pump.port_b.q"],
+            res.display_units["pump.flange.w"]) == ("bar", "L/min", "rpm")
     path = res.to_csv(tmp_path / "r.csv", ["shaft.w", "hose.p", "pump.swash_fraction"],
                       units="display")
     with path.open() as fh:
