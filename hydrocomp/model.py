@@ -92,8 +92,12 @@ class Model:
                  state_names: list[str], algebraic_names: list[str], input_names: list[str],
                  output_names: list[str], parameter_names: list[str],
                  tables: list[tuple[ca.SX, TimeTable]], parameter_decls: dict[str, object],
-                 report: CompileReport) -> None:
+                 report: CompileReport,
+                 aliases: dict[str, tuple[str, float]] | None = None) -> None:
         self.name = name
+        #: Variables eliminated as ``a = sign * b`` of a state or algebraic variable b:
+        #: ``{a: (b, sign)}``; `initial` accepts them by name.
+        self.aliases = dict(aliases or {})
         self.t = time
         self.x = ca.vertcat(*x) if x else ca.SX(0, 1)
         self.z = ca.vertcat(*z) if z else ca.SX(0, 1)
@@ -170,9 +174,22 @@ class Model:
     def initial_values(self, initial: dict[str, float] | None = None
                        ) -> tuple[np.ndarray, np.ndarray]:
         """Start values of the states and guesses of the algebraic variables, with `initial`
-        (by name) applied; an unknown name raises KeyError."""
+        (by name) applied. A variable the connections made an alias of a state (``a = +-b``,
+        see `aliases`) sets that state; two names of one variable with different values
+        raise ValueError, an unknown name KeyError."""
         x0, z0 = self.x0.copy(), self.z0.copy()
-        for key, value in (initial or {}).items():
+        given: dict[str, tuple[str, float]] = {}  # variable -> (name given, value)
+        for name, value in (initial or {}).items():
+            key = name
+            if name in self.aliases:
+                # name = sign * key, so key = sign * name (sign is +-1).
+                key, sign = self.aliases[name]
+                value = sign * float(value)
+            if key in given and given[key][1] != float(value):
+                raise ValueError(f"initial: {given[key][0]!r} = {given[key][1]!r} and {name!r} "
+                                 f"(= {value!r} as {key!r}) are one variable of {self.name!r} "
+                                 f"after connection; give one of them")
+            given[key] = (name, float(value))
             if key in self.state_names:
                 x0[self.state_names.index(key)] = float(value)
             elif key in self.algebraic_names:
@@ -314,6 +331,7 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
         used_cols = set(sp_der.get_triplet()[1])
         used_ders = {keys[c]: der_of[keys[c]] for c in used_cols}
     differential = set(used_ders)
+    differentiated = {name_of(by_hash[h].sym) for h in differential if h in by_hash}
 
     # ---------------------------------------------------------------- alias elimination
     rep_of: dict[int, tuple[int, float]] = {}  # hash -> (representative hash, sign)
@@ -549,6 +567,8 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
         else:
             infos[nm] = VariableInfo(nm, "algebraic", nominal=1.0)
             observed[nm] = s
+    aliases = _alias_starts(rep_of, by_hash, name_of, infos, set(state_names),
+                            set(alg_names), differentiated)
     input_names = [name_of(v.sym) for v in flat.inputs]
     for nm in input_names:
         infos[nm].kind = "input"
@@ -570,7 +590,48 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
         infos=infos, state_names=state_names, algebraic_names=alg_names,
         input_names=input_names, output_names=output_names, parameter_names=parameter_names,
         tables=[(v.sym, tb) for v, tb in flat.tables], parameter_decls=decls, report=report,
+        aliases=aliases,
     )
+
+
+def _alias_starts(rep_of: dict[int, tuple[int, float]], by_hash: dict, name_of: Any,
+                  infos: dict[str, VariableInfo], states: set[str], algebraic: set[str],
+                  differentiated: set[str]) -> dict[str, tuple[str, float]]:
+    """The variables eliminated as ``a = sign * b`` of a state or algebraic variable b, by
+    name: ``{a: (b, sign)}``; and each state's start value taken from its aliases.
+
+    A start value counts as given when its variable is differentiated in its own component
+    (a state there: an inertia's ``w_start``, a mass's ``s_start``) and is not 0; port
+    potentials and other guesses do not count. A state keeps its own given start, or else
+    takes its aliases' (a rigidly coupled second inertia's, a mass's behind a damper's
+    relative position), which alias elimination would otherwise lose silently; two
+    different given starts of one state contradict each other and raise `StructuralError`
+    naming both."""
+    members: dict[str, list[tuple[str, float, float]]] = {}
+    aliases: dict[str, tuple[str, float]] = {}
+    for h, (root, sign) in rep_of.items():
+        if root == -1:
+            continue
+        rep = name_of(by_hash[root].sym)
+        if rep in states or rep in algebraic:
+            alias = name_of(by_hash[h].sym)
+            aliases[alias] = (rep, sign)
+            members.setdefault(rep, []).append((alias, sign, float(by_hash[h].start)))
+    for rep, group in members.items():
+        if rep not in states:
+            continue
+        given = ([(rep, infos[rep].start)]
+                 if rep in differentiated and infos[rep].start != 0 else [])
+        given += [(alias, sign * start) for alias, sign, start in group
+                  if alias in differentiated and start != 0]
+        if len({value for _, value in given}) > 1:
+            text = ", ".join(f"{n} = {v!r}" for n, v in given)
+            raise StructuralError(
+                f"the start values {text} (signed as {rep!r}) contradict each other: the "
+                f"connections make them one state, {rep!r}; give the start on one of them")
+        if given:
+            infos[rep].start = given[0][1]
+    return aliases
 
 
 class _ReferencePoint:
