@@ -20,6 +20,10 @@ angle (negative desired speed on the return phases), for the closed circuit; the
 circuits cannot reverse (their pump swash is in [0, 1] and the motor's inlet is always the
 pump's line) without a directional valve, which this study does not add.
 
+The engine (`engine`): `DieselEngine`'s illustrative maps with their torques scaled by
+`ENGINE_TORQUE_SCALE`, and `AUXILIARY_TORQUE` of other consumers on its crankshaft, the
+library's assumptions.
+
 Loss laws: the open circuits use the thesis's laws (one-quadrant, as the thesis's study).
 The four-quadrant machines use `FourQuadrantLossLaw`s fitted to the thesis's laws at the
 thesis's operating points (`fitted_loss_law`, the library's assumption).
@@ -181,8 +185,8 @@ def reversing_cycle(cycle: WorkCycle | None = None, period: float = 80.0) -> Wor
     return round of the thesis's cycle, 80 s) the first half runs forward as in `cycle`
     (dig, loaded swing) and the rows of the second half (dump, empty return) turn negative;
     their magnitudes are scaled so that the desired angle returns to the round's start
-    (the integral of the speed over each round is zero; the scale is 1 + a few %: the
-    forward half holds its ramp to the slow speed longer). The load torque opposes the
+    (the integral of the speed over each round is zero; on the default cycle the scales are
+    1.03 and 0.97, its two halves being no mirror images). The load torque opposes the
     desired motion: its magnitude as in `cycle`, its sign the desired speed's, with rows
     added where the desired speed crosses zero."""
     base = cycle or work_cycle()
@@ -501,7 +505,6 @@ def open_circuit(params: SwingParameters | None = None, cycle: WorkCycle | None 
     return s
 
 
-#: The four-quadrant machines' losses: the thesis's laws read in four quadrants.
 def four_quadrant_laws(params: SwingParameters | None = None
                        ) -> tuple[FourQuadrantLossLaw, FourQuadrantLossLaw]:
     """(pump, motor) `FourQuadrantLossLaw`s fitted to the thesis's pump and motor laws
