@@ -40,10 +40,12 @@ from ..studies.executors import Executor, SerialExecutor, make_executor
 from ..studies.study import Study, run_study
 from .excavator import (
     RPM,
+    PositionTask,
     SwingCase,
     SwingParameters,
     WorkCycle,
     initial_conditions,
+    position_task,
     swing_circuit,
 )
 from .swing_study import OUTPUT_STEP, THESIS_TABLE10_SAVING, THESIS_TABLE11
@@ -163,6 +165,17 @@ FACTORS: tuple[Unknown, ...] = (
             DEFAULT_REGULARIZATION.drag_cutoff,
             "the library's assumption; 1/140 is the smallest displacement the thesis "
             "evaluates its equations at"),
+    Unknown(Factor("position_task", levels=("point_to_point", "moving_target"), unit="",
+                   description="what the position cases track: moves between predefined "
+                               "locations, or the velocity cycle's angle"),
+            "point_to_point",
+            "\"Position control allows the machine to move accurately to predefined "
+            "locations\" (sec 2.7); the moving target is the library's assumption, kept as "
+            "the earlier reading"),
+    Unknown(Factor("move_speed_rpm", low=150.0, high=800.0, unit="rpm",
+                   description="motor speed of the point-to-point task's moves"), 311.25,
+            "\"typically carried out under slow moving conditions\" (sec 2.7); the range is "
+            "the library's assumption, 311.25 rpm fits both moves into 80 s"),
     Unknown(Factor("e_out", levels=E_OUT_READINGS, unit="",
                    description="what the cycle's output energy E_out counts"), "motor_shaft",
             "eq 2.20 names the motor's output energy; whether braking counts is the "
@@ -213,6 +226,29 @@ def cycle_of(point: Mapping[str, Any]) -> WorkCycle:
                         load_lead_s=float(point["load_lead_s"]))
 
 
+#: Length of a position run [s], the velocity cycle's (Figs 36-39's time axes).
+POSITION_RUN = 160.0
+
+
+def task_of(point: Mapping[str, Any]) -> PositionTask:
+    """The point-to-point task a point describes: the shipped task's locations and dwells,
+    its moves at ``move_speed_rpm``, the loaded swing at ``carry_load_Nm`` and every other
+    phase at ``empty_load_Nm``, and the final hold lengthened or shortened so that the run
+    stays `POSITION_RUN` long."""
+    base = position_task()
+    speeds = tuple(float(point["move_speed_rpm"]) for _ in base.targets)
+    carry, empty = float(point["carry_load_Nm"]), float(point["empty_load_Nm"])
+    move_loads = tuple(carry if load == max(base.move_loads) else empty
+                       for load in base.move_loads)
+    task = replace(base, move_speeds_rpm=speeds, move_loads=move_loads,
+                   dwell_loads=tuple(empty for _ in base.dwell_loads))
+    hold = POSITION_RUN - (task.duration() - task.dwells[-1])
+    if hold < 0:
+        raise ValueError(f"task_of: moves at {speeds[0]} rpm do not fit into "
+                         f"{POSITION_RUN} s")
+    return replace(task, dwells=(*task.dwells[:-1], hold))
+
+
 def _e_out(res: Any, reading: str) -> float:
     if reading == "motor_shaft":
         return float(res.final("energy.motor_shaft"))
@@ -240,11 +276,14 @@ def evaluate_point(context: Any, point: Mapping[str, Any], rtol: float = 1e-7
     params = SwingParameters(regularization=regularization)
     out: dict[str, float] = {}
     e_in: dict[str, float] = {}
+    position_cycle = (cycle if point["position_task"] == "moving_target"
+                      else task_of(point).work_cycle(params.gear_ratio))
     for control in ("velocity", "position"):
         for motor in ("fixed", "variable"):
-            case = SwingCase(control, motor, params=params, cycle=cycle)
+            case = SwingCase(control, motor, params=params,
+                             cycle=cycle if control == "velocity" else position_cycle)
             model = swing_circuit(case).compile()
-            res = simulate(model, cycle.duration, dt=OUTPUT_STEP,
+            res = simulate(model, case.cycle.duration, dt=OUTPUT_STEP,
                            initial=initial_conditions(params), rtol=rtol, atol=rtol)
             key = f"{control}_{motor}"
             e_in[key] = float(res.final("energy.pump_shaft"))
@@ -529,8 +568,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also write the Markdown report to this file")
 
 
-__all__ = ["E_OUT_READINGS", "FACTORS", "RESULTS", "THESIS", "Calibration", "Sensitivity",
-           "Unknown", "calibrate", "cycle_of", "defaults", "evaluate_point", "factor_table",
-           "phased_cycle", "reach", "residuals", "sensitivity", "sobol_sensitivity",
-           "tables_beside_thesis"]
-
+__all__ = ["E_OUT_READINGS", "FACTORS", "POSITION_RUN", "RESULTS", "THESIS", "Calibration",
+           "Sensitivity", "Unknown", "calibrate", "cycle_of", "defaults", "evaluate_point",
+           "factor_table", "phased_cycle", "reach", "residuals", "sensitivity",
+           "sobol_sensitivity", "tables_beside_thesis", "task_of"]

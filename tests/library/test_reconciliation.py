@@ -11,9 +11,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hydrocomp.library.excavator import SwingCase, work_cycle
+from hydrocomp.library.excavator import SwingCase, position_task, work_cycle
 from hydrocomp.library.reconciliation import (
     FACTORS,
+    POSITION_RUN,
     RESULTS,
     THESIS,
     Unknown,
@@ -24,6 +25,7 @@ from hydrocomp.library.reconciliation import (
     phased_cycle,
     reach,
     sobol_sensitivity,
+    task_of,
 )
 from hydrocomp.library.swing_study import run_case
 from hydrocomp.studies.design import Factor
@@ -56,12 +58,32 @@ def test_a_phased_cycle_refuses_a_ramp_longer_than_a_phase():
         phased_cycle(fast_s=10, ramp_s=12)
 
 
+def test_the_task_at_the_defaults_is_the_shipped_point_to_point_task():
+    built, shipped = task_of(defaults()).work_cycle(), position_task().work_cycle()
+    t = np.linspace(0.0, 160.0, 16001)
+    assert built.duration == shipped.duration == POSITION_RUN
+    for table in ("angle", "speed", "load_torque"):
+        assert np.allclose(getattr(built, table)(t), getattr(shipped, table)(t), rtol=1e-12,
+                           atol=1e-12)
+
+
+def test_a_slower_move_shortens_the_hold_and_keeps_the_run_160_s():
+    point = {**defaults(), "move_speed_rpm": 155.625}  # half the shipped 311.25 rpm
+    task = task_of(point)
+    # The moves took 32 s (the task file's header); at half speed they take 64 s.
+    assert task.arrival_time() == pytest.approx(24 + 24 + 64)
+    assert task.duration() == pytest.approx(POSITION_RUN)
+
+
 def test_a_uniform_sample_maps_onto_ranges_and_levels():
-    point = _to_point(np.array([0.0, 0.5, 0.49, 0.5, 0.99, 0.25, 1.0, 0.6, 0.7]), FACTORS)
+    point = _to_point(np.array([0.0, 0.5, 0.49, 0.5, 0.99, 0.25, 1.0, 0.6, 0.2, 0.0, 0.7]),
+                      FACTORS)
     assert point["slow_speed_rpm"] == 300.0  # the low end of 300 .. 800 rpm
     assert point["fast_speed_rpm"] == 1750.0  # halfway in 1500 .. 2000 rpm
     assert point["drag_cutoff"] == 1 / 140  # 0.6 lies in the second of two slots
     assert point["e_out"] == "load_work"  # 0.7 lies in the third of three slots
+    assert point["position_task"] == "point_to_point"  # 0.2 in the first of two
+    assert point["move_speed_rpm"] == 150.0
     assert point["loss_limit"] == pytest.approx(0.95)
 
 
@@ -107,14 +129,15 @@ def test_reach_says_which_thesis_figures_lie_inside_the_sampled_range():
 
 
 def test_one_reading_at_the_defaults_gives_the_study_own_figures():
-    # The study's route (phased cycle, evaluate_point) against swing_study.run_case on the
-    # shipped cycle file, both at rtol 1e-7: the same cycle and model by two routes.
+    # The study's route (phased cycle and rebuilt task, evaluate_point) against
+    # swing_study.run_case on the shipped data files, both at rtol 1e-7: the same cycles and
+    # models by two routes.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         values = evaluate_point(None, defaults())
         for control in ("velocity", "position"):
             for motor in ("fixed", "variable"):
-                summary, _ = run_case(SwingCase(control, motor, cycle=work_cycle()))
+                summary, _ = run_case(SwingCase(control, motor))
                 # The two routes differ only in where the integrator restarts (the shipped
                 # file repeats rows at the load steps), far below 1e-3 percentage points.
                 assert values[f"{control}_{motor}"] == pytest.approx(
