@@ -154,6 +154,7 @@ class DieselEngine(PartialSource):
         throttle = smooth_clamp(u, 0, 1, throttle_width)
         torque = throttle T_full(w),  flange.w = w,  J der(w) = torque + flange.tau
         fuel_mass_flow = bsfc(w, torque) torque w,  der(m_fuel) = fuel_mass_flow
+
     with T_full and bsfc interpolated linearly, their arguments clamped to the grids, bsfc
     converted from g/kWh to kg/J (1 g/kWh = 1/3.6e9 kg/J).
 
@@ -325,6 +326,7 @@ class ElectricMotor(PartialSource):
         k = (1 + sign_s(P)) / 2,  sign_s(P) = P / sqrt(P^2 + power_width^2)
         loss_power = |P|_s (k (1/eta - 1) + (1 - k) (1 - eta)),  |P|_s = P sign_s(P)
         electric_power = P + loss_power
+
     so that a motor draws P / eta and a generator returns P eta (P < 0) beyond a few
     `power_width`.
     """
