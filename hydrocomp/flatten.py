@@ -29,8 +29,21 @@ from .units import user_stacklevel
 
 class UnconnectedPortWarning(UserWarning):
     """Hydraulic ports or flanges left unconnected when a model is compiled: their flow is
-    zero (no flow through a hydraulic port, no torque on a flange), the Modelica convention.
-    Close a port on purpose with a `Plug` (hydraulic) or a `FreeEnd` (flange) to say so."""
+    zero (no flow through a hydraulic port, no torque on a shaft's flange, no force on a
+    translational flange), the Modelica convention. Close a port on purpose to say so: a
+    hydraulic port with a `Plug`, a shaft's flange with a `FreeEnd`, a translational flange
+    with a `ForceSource(force=0)`."""
+
+
+#: Per port domain: what an unconnected port of it means, and the part of
+#: `hydrocomp.components` that closes it on purpose (the warning names only these, so that
+#: each domain's hint is a part that exists for that domain).
+_CLOSED_BY_DOMAIN = {
+    "hydraulic": ("a hydraulic port passes no flow", "a hydraulic port with a Plug"),
+    "rotational": ("a shaft's flange carries no torque", "a shaft's flange with a FreeEnd"),
+    "translational": ("a translational flange carries no force",
+                      "a translational flange with a ForceSource(force=0)"),
+}
 
 
 @dataclass
@@ -169,10 +182,16 @@ def _warn_unconnected(root: Component, ports: list[Port]) -> None:
     listed = ", ".join(f"{p.path} ({p.domain})" for p in ports)
     them = "them" if len(ports) > 1 else "it"
     count = f"{len(ports)} port{'s' if len(ports) > 1 else ''}"
+    # Only the domains listed: a hint for a domain not in the list would be noise.
+    domains = list(dict.fromkeys(p.domain for p in ports))
+    known = [_CLOSED_BY_DOMAIN[d] for d in domains if d in _CLOSED_BY_DOMAIN]
+    meaning = ", ".join([m for m, _ in known]
+                        + [f"a {d} port's flow variables are zero"
+                           for d in domains if d not in _CLOSED_BY_DOMAIN])
+    closing = f", or close {them} on purpose: " + ", ".join(h for _, h in known) if known else ""
     warnings.warn(
-        f"{root.label()}: {count} left unconnected, taken as closed (a hydraulic port "
-        f"passes no flow, a flange carries no torque): {listed}; connect {them}, or close "
-        f"{them} on purpose: a hydraulic port with a Plug, a flange with a FreeEnd",
+        f"{root.label()}: {count} left unconnected, taken as closed ({meaning}): {listed}; "
+        f"connect {them}{closing}",
         UnconnectedPortWarning,
         stacklevel=user_stacklevel())
 

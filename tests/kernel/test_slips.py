@@ -276,3 +276,73 @@ def test_every_hint_names_only_blocks_that_exist():
     assert {"Gain", "Plug", "FreeEnd", "FirstOrder"} <= named, named
     missing = sorted(n for n in named if not hasattr(library, n))
     assert not missing, (missing, messages)
+
+
+# One open port per domain, and the part its hint names: (circuit with the open port,
+# the open port's path, the hint's words for the domain).
+def _leak_open() -> tuple[System, str]:
+    c = System("bench")
+    c.add(PressureSource("supply", pressure="50 bar"), LaminarLeakage("gap"))
+    c.connect(c.supply.port, c.gap.port_a)
+    return c, "gap.port_b"
+
+
+def _damper_open() -> tuple[System, str]:
+    c = System("bench")
+    c.add(TorqueSource("drive", torque=-3.0), Inertia("j", J=1.5), library.Damper("d", d=2.0))
+    c.connect(c.drive.flange, c.j.flange_a)
+    c.connect(c.j.flange_b, c.d.flange_a)
+    return c, "d.flange_b"
+
+
+def _spring_open() -> tuple[System, str]:
+    c = System("bench")
+    c.add(library.ForceSource("push", force=10.0), library.Mass("load", m=2.0),
+          library.Spring("spring", c=1.0e3))
+    c.connect(c.push.flange, c.load.flange_a)
+    c.connect(c.load.flange_b, c.spring.flange_a)
+    return c, "spring.flange_b"
+
+
+def _closer(message: str, domain: str):
+    """The part the message says closes a port of `domain` ('a hydraulic port with a Plug',
+    '... with a ForceSource(force=0)'), built as written."""
+    words = {"hydraulic": "a hydraulic port", "rotational": "a shaft's flange",
+             "translational": "a translational flange"}[domain]
+    found = re.search(re.escape(words) + r" with a ([A-Z]\w*)(?:\(([^)]*)\))?", message)
+    assert found, message
+    keywords = dict(k.split("=") for k in found.group(2).split(", ")) if found.group(2) else {}
+    return getattr(library, found.group(1))("end", **{k: float(v) for k, v in keywords.items()})
+
+
+@pytest.mark.parametrize(("domain", "build", "block", "meaning", "check"), [
+    # no flow through the gap: no pressure drop, its open end at the supply's 5 MPa
+    ("hydraulic", _leak_open, "Plug", "a hydraulic port passes no flow",
+     lambda res: np.testing.assert_allclose(res["gap.port_b.p"], 50e5, rtol=1e-12)),
+    # no torque through the damper: J dw/dt = 3 N m, w = 3 t / 1.5
+    ("rotational", _damper_open, "FreeEnd", "a shaft's flange carries no torque",
+     lambda res: np.testing.assert_allclose(res["j.w"], 2.0 * res.t, rtol=1e-9, atol=1e-12)),
+    # no force through the spring: m a = 10 N, s = 10 / 2 t^2 / 2 from rest
+    ("translational", _spring_open, "ForceSource", "a translational flange carries no force",
+     lambda res: np.testing.assert_allclose(res["load.s"], 2.5 * res.t**2, rtol=1e-8,
+                                            atol=1e-12)),
+])
+def test_each_domain_s_open_port_is_closed_by_the_part_its_hint_names(domain, build, block,
+                                                                      meaning, check):
+    circuit, path = build()
+    with pytest.warns(UnconnectedPortWarning) as caught:
+        open_run = simulate(circuit, 2.0, dt=0.5, rtol=1e-10, atol=1e-12)
+    (message,) = [str(w.message) for w in caught if w.category is UnconnectedPortWarning]
+    assert f"{path} ({domain})" in message and meaning in message, message
+    # Only this domain's part is named, it exists, and it is a part of this domain.
+    assert _hints(message) == {block}, message
+    closer = _closer(message, domain)
+    assert [p.domain for p in closer._ports.values()] == [domain]
+    check(open_run)
+    # The part put in as written closes the port on purpose: no warning, the same run.
+    circuit, path = build()
+    circuit.add(closer)
+    owner, port = path.split(".")
+    circuit.connect(getattr(circuit.children[owner], port), next(iter(closer._ports.values())))
+    closed_run = no_warning(lambda: simulate(circuit, 2.0, dt=0.5, rtol=1e-10, atol=1e-12))
+    check(closed_run)
