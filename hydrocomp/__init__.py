@@ -20,7 +20,7 @@ from .events import EventSource, simulate_with_events  # registers with simulate
 from .flatten import flatten
 from .linearize import LinearModel, linearize
 from .model import Model, compile
-from .ports import Flange, HydraulicPort, Port, RealInput, RealOutput
+from .ports import Flange, HydraulicPort, Port, RealInput, RealOutput, TranslationalFlange
 from .schematic import diagram
 from .simulate import IntegrationFallbackWarning, SimulationResult, simulate
 from .steady_state import SteadyState, SteadyStateError, steady_state
@@ -32,6 +32,6 @@ __all__ = [
     "InitializationError", "IntegrationFallbackWarning", "LinearModel", "Model", "Parameter",
     "ParameterError", "Port", "RealInput", "RealOutput", "SimulationError",
     "SimulationResult", "SteadyState", "SteadyStateError", "StructuralError", "System",
-    "TimeTable", "compile", "der", "diagram", "flatten", "linearize", "simulate",
-    "simulate_with_events", "steady_state", "time",
+    "TimeTable", "TranslationalFlange", "compile", "der", "diagram", "flatten", "linearize",
+    "simulate", "simulate_with_events", "steady_state", "time",
 ]
