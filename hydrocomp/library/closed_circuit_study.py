@@ -88,7 +88,7 @@ from ..design.lookup import TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES
 from ..errors import SimulationError
 from ..ports import HydraulicPort
 from ..simulate import SimulationResult, simulate
-from ..studies.progress import Progress
+from ..studies.progress import Progress, progress_settings
 from .excavator import (
     RPM,
     SwingParameters,
@@ -833,10 +833,12 @@ def plot(results: dict[str, SimulationResult], out_dir: Path) -> None:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("out/closed_circuit"),
                         help="folder for the table (CSV, Markdown), summary.json and figures")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
 
 
 def run(args: argparse.Namespace) -> int:
-    report = run_all(args.out)
+    with progress_settings(quiet=args.quiet):
+        report = run_all(args.out)
     print(markdown_table(report))
     print(f"wrote {args.out}")
     return 0 if all(s["completed"] for s in report["cases"].values()) else 1

@@ -287,6 +287,9 @@ def test_the_cli_writes_the_table_and_figures(tmp_path, capsys):
     assert "closed-circuit: swing cases" in printed.err
     for name in ("closed_circuit.csv", "closed_circuit.md", "closed_circuit_one_way.png"):
         assert (tmp_path / name).is_file()
+    # One progress line per case, nothing with --quiet.
+    assert cli.main(["closed-circuit", "--out", str(tmp_path / "quiet"), "--quiet"]) == 0
+    assert "closed-circuit: swing cases" not in capsys.readouterr().err
 
 
 def readme_table() -> list[list[str]]:
