@@ -6,14 +6,17 @@ drawing without reading `connect` calls.
 composite is one symbol) with matplotlib, so it needs nothing beyond hydrocomp's own
 dependencies:
 
-- **symbols**: a circle for a pump or motor (as ISO 1219 draws them), a rectangle for every
-  other part, each labelled with its name and class; the system's own ports are small
-  diamonds at the border;
+- **symbols**, after ISO 1219, by the part's class (`symbol_kind`): a circle for a pump or
+  motor (a displacement machine), a barrel with its piston and rod for a cylinder, a capsule
+  for an accumulator, a heavy box marked M for a prime mover (engine or electric motor), a
+  rectangle for every other part, each labelled with its name and class; the system's own
+  ports are small diamonds at the border;
 - **connections**: drawn as in a schematic, one vertical bus per connection set (every
   `connect` call sharing a port is one set) in the gap right of its leftmost symbol, each
   symbol joined to it by a horizontal line, with a junction dot where a line meets the bus
-  between its ends. Hydraulic lines are solid blue, mechanical shafts thick grey, signals
-  dashed green with an arrow into each input from the bus of the output that drives it;
+  between its ends. Hydraulic lines are solid blue, mechanical shafts thick grey,
+  translational links (a rod, a mass, a spring) solid brown, signals dashed green with an
+  arrow into each input from the bus of the output that drives it;
 - **layout**: layered from the first part added (a prime mover, usually), each part one
   layer right of the nearest part it connects to, parts of a layer ordered by the mean
   height of their neighbours in the layer before (fewer crossings).
@@ -34,14 +37,26 @@ from .ports import Port, RealInput, RealOutput, SignalPort
 STYLES = {
     "hydraulic": {"color": "#1f5fbf", "linewidth": 1.8, "linestyle": "-"},
     "rotational": {"color": "#555555", "linewidth": 3.2, "linestyle": "-"},
+    "translational": {"color": "#a0522d", "linewidth": 2.4, "linestyle": "-"},
     "signal": {"color": "#2a9d4b", "linewidth": 1.2, "linestyle": "--"},
 }
 LEGEND = {"hydraulic": "hydraulic line", "rotational": "shaft (mechanical)",
-          "signal": "signal"}
+          "translational": "rod (translational)", "signal": "signal"}
+
+#: Symbol of a part by the names of its classes (the kernel imports no physical part, so the
+#: class names stand for them): the first kind one of whose names is in the part's MRO.
+SYMBOLS = (
+    ("prime_mover", ("DieselEngine", "ElectricMotor")),
+    ("machine", ("PartialDisplacementMachine",)),
+    ("cylinder", ("DoubleActingCylinder",)),
+    ("accumulator", ("GasAccumulator",)),
+)
 
 #: Layout grid [inches per layer, inches per row] and the symbols' size [inches].
 LAYER_STEP, ROW_STEP = 2.4, 1.4
 BOX_WIDTH, BOX_HEIGHT, MACHINE_RADIUS = 1.55, 0.62, 0.42
+#: A cylinder's barrel [fraction of BOX_WIDTH] and its rod's height below the centre [inches].
+BARREL, ROD_OFFSET = 0.72, 0.16
 
 
 def connection_sets(system: Any) -> list[list[Port]]:
@@ -109,9 +124,19 @@ def _layout(system: Any, nets: list[list[Port]]) -> dict[str, tuple[int, float]]
     return {n: (layer[n], rows[n]) for n in names}
 
 
+def symbol_kind(component: Any) -> str:
+    """The symbol `diagram` draws for a part: "machine", "cylinder", "accumulator",
+    "prime_mover" or "box" (see `SYMBOLS`); a part of another library whose class is named
+    like a pump or a motor is a machine."""
+    names = {cls.__name__ for cls in type(component).__mro__}
+    for kind, classes in SYMBOLS:
+        if names.intersection(classes):
+            return kind
+    return "machine" if type(component).__name__.endswith(("Pump", "Motor")) else "box"
+
+
 def _is_machine(component: Any) -> bool:
-    kind = type(component).__name__
-    return kind.endswith(("Pump", "Motor"))
+    return symbol_kind(component) == "machine"
 
 
 def diagram(system: Any, path: str | Path | None = None, *, title: str | None = None,
@@ -131,7 +156,8 @@ def diagram(system: Any, path: str | Path | None = None, *, title: str | None = 
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Circle, FancyBboxPatch, Polygon
+    from matplotlib.patches import Polygon
+    from matplotlib.text import Text
 
     children = system.children
     if not children:
@@ -187,17 +213,27 @@ def diagram(system: Any, path: str | Path | None = None, *, title: str | None = 
         others = [centre(o)[1] for o in buses[k][0] if o != owner]
         return sum(others) / len(others) if others else 0.0
 
+    cylinders = {name for name, c in children.items() if symbol_kind(c) == "cylinder"}
+
     def end_of(k: int, owner: str) -> tuple[float, float]:
         bus_x = buses[k][1]
         x, y = centre(owner)
         right = bus_x > x
         shared = sorted(stubs[(owner, right)], key=lambda j: -mean_height(j, owner))
+        if owner in cylinders:  # the rod's line ends at the rod, the oil's at the barrel
+            if nets[k][0].domain == "translational":
+                return (x + BOX_WIDTH / 2 if right else x - BOX_WIDTH / 2), y - ROD_OFFSET
+            shared = [j for j in shared if nets[j][0].domain != "translational"]
+            if right:  # above the rod
+                y += ROD_OFFSET
         if len(shared) > 1:
-            h = half_height(owner) * 0.6
+            h = half_height(owner) * (0.3 if owner in cylinders and right else 0.6)
             y += h - 2 * h * shared.index(k) / (len(shared) - 1)
         if abs(bus_x - x) < 1e-9:
             return x, y
         reach = half_width(owner)
+        if owner in cylinders and right:
+            reach = BARREL * BOX_WIDTH - BOX_WIDTH / 2
         if owner in machines:  # the circle's edge at this height
             reach = (MACHINE_RADIUS**2 - (y - centre(owner)[1]) ** 2) ** 0.5
         return (x + reach if right else x - reach), y
@@ -231,16 +267,16 @@ def diagram(system: Any, path: str | Path | None = None, *, title: str | None = 
 
     for name, component in children.items():
         x, y = centre(name)
-        if _is_machine(component):
-            patch = Circle((x, y), MACHINE_RADIUS, facecolor="white", edgecolor="black",
-                           linewidth=1.2, zorder=3)
-        else:
-            patch = FancyBboxPatch((x - BOX_WIDTH / 2, y - BOX_HEIGHT / 2), BOX_WIDTH,
-                                   BOX_HEIGHT, boxstyle="round,pad=0.02,rounding_size=0.08",
-                                   facecolor="white", edgecolor="black", linewidth=1.2,
-                                   zorder=3)
-        patch.set_gid(f"component-{name}")
-        ax.add_patch(patch)
+        # One patch per part carries its id; a symbol's details (a rod, a mark) carry none.
+        for k, artist in enumerate(_symbol(symbol_kind(component), x, y)):
+            if k == 0:
+                artist.set_gid(f"component-{name}")
+            if isinstance(artist, plt.Line2D):
+                ax.add_line(artist)
+            elif isinstance(artist, Text):
+                ax.add_artist(artist)
+            else:
+                ax.add_patch(artist)
         # Labels over the lines that cross the symbol, on a white ground.
         ground = {"facecolor": "white", "edgecolor": "none", "pad": 0.5}
         ax.text(x, y + 0.08, name, ha="center", va="center", fontsize=8, fontweight="bold",
@@ -270,6 +306,39 @@ def diagram(system: Any, path: str | Path | None = None, *, title: str | None = 
         fig.savefig(path, format=fmt, dpi=130)
         plt.close(fig)
     return fig
+
+
+def _symbol(kind: str, x: float, y: float) -> list[Any]:
+    """The artists of one part's symbol centred at (x, y), the outline first. All fit in the
+    box of BOX_WIDTH x BOX_HEIGHT (a machine's circle in its radius), where lines end."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle, FancyBboxPatch, Rectangle
+    from matplotlib.text import Text
+
+    outline = {"facecolor": "white", "edgecolor": "black", "linewidth": 1.2, "zorder": 3}
+    left, bottom = x - BOX_WIDTH / 2, y - BOX_HEIGHT / 2
+    if kind == "machine":
+        return [Circle((x, y), MACHINE_RADIUS, **outline)]
+    if kind == "cylinder":  # the barrel, the piston inside it, the rod out of its right end
+        barrel = BARREL * BOX_WIDTH
+        piston = left + 0.15 * barrel
+        detail = {"color": "black", "zorder": 3}
+        return [Rectangle((left, bottom), barrel, BOX_HEIGHT, **outline),
+                plt.Line2D([piston, piston], [bottom, bottom + BOX_HEIGHT], linewidth=2.0,
+                           **detail),
+                plt.Line2D([piston, x + BOX_WIDTH / 2], [y - ROD_OFFSET] * 2,
+                           linewidth=3.0, solid_capstyle="butt", **detail)]
+    if kind == "accumulator":  # a capsule, as ISO 1219's gas accumulator
+        return [FancyBboxPatch((left, bottom), BOX_WIDTH, BOX_HEIGHT,
+                               boxstyle=f"round,pad=0.02,rounding_size={BOX_HEIGHT / 2}",
+                               **outline)]
+    box = FancyBboxPatch((left, bottom), BOX_WIDTH, BOX_HEIGHT,
+                         boxstyle="round,pad=0.02,rounding_size=0.08", **outline)
+    if kind == "prime_mover":  # ISO 1219 marks a motor or an engine M
+        box.set_linewidth(2.4)
+        return [box, Text(left + 0.12, y, "M", ha="center", va="center", fontsize=9,
+                          fontweight="bold", zorder=5)]
+    return [box]
 
 
 def _arrow(style: dict[str, Any]) -> dict[str, Any]:

@@ -12,15 +12,24 @@ from hydrocomp import System, diagram
 from hydrocomp.components import (
     CheckValve,
     Constant,
+    DieselEngine,
+    DoubleActingCylinder,
+    ElectricMotor,
     FirstOrder,
     FixedDisplacementMotor,
+    FixedPosition,
+    FlowSource,
+    GasAccumulator,
     Hose,
     Inertia,
+    Mass,
+    OverCenterPump,
     SpeedSource,
+    Spring,
     Tank,
     VariableDisplacementPump,
 )
-from hydrocomp.schematic import connection_sets
+from hydrocomp.schematic import STYLES, connection_sets, symbol_kind
 
 
 def readme_circuit() -> System:
@@ -96,3 +105,77 @@ def test_png_and_an_empty_system(tmp_path):
     assert (tmp_path / "drive.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(ValueError, match="no components to draw"):
         diagram(System("empty"))
+
+
+def mass_spring_cylinder() -> System:
+    """A cylinder fed by a flow source, its rod driving a mass held by a spring to a wall:
+    6 components; 2 hydraulic connection sets (the two chambers) and 3 translational ones
+    (rod to mass, mass to spring, spring to wall)."""
+    rig = System("rig")
+    rig.add(FlowSource("supply", flow="10 L/min"), Tank("tank"),
+            DoubleActingCylinder("cylinder"), Mass("load", m=100.0), Spring("spring", c=1e4),
+            FixedPosition("wall"))
+    rig.connect(rig.supply.port, rig.cylinder.port_a)
+    rig.connect(rig.cylinder.port_b, rig.tank.port)
+    rig.connect(rig.cylinder.flange, rig.load.flange_a)
+    rig.connect(rig.load.flange_b, rig.spring.flange_a)
+    rig.connect(rig.spring.flange_b, rig.wall.flange)
+    return rig
+
+
+def _stroke(element: ET.Element) -> dict[str, str]:
+    """The stroke properties of an SVG path's style attribute."""
+    pairs = (item.split(":", 1) for item in element.get("style", "").split(";") if ":" in item)
+    return {k.strip(): v.strip() for k, v in pairs if k.strip().startswith("stroke")}
+
+
+def test_a_mass_spring_cylinder_rig_draws_its_rod_links_as_translational(tmp_path):
+    path = tmp_path / "rig.svg"
+    diagram(mass_spring_cylinder(), path)
+    root = ET.fromstring(path.read_text())
+    groups = {g.get("id"): g for g in root.iter("{http://www.w3.org/2000/svg}g")
+              if g.get("id")}
+    assert sorted(g for g in groups if g.startswith("component-")) == sorted(
+        f"component-{name}" for name in ("supply", "tank", "cylinder", "load", "spring",
+                                         "wall"))
+    connections = sorted(g for g in groups if g.startswith("connection-"))
+    assert sorted(re.sub(r"connection-\d+-", "", g) for g in set(connections)) == [
+        "hydraulic", "hydraulic", "translational", "translational", "translational"]
+    # Each translational line is drawn in the translational style, solid (no dash array),
+    # unlike a signal (dashed) and in another colour than a hydraulic line or a shaft.
+    style = STYLES["translational"]
+    assert style["color"] not in {STYLES[d]["color"] for d in ("hydraulic", "rotational",
+                                                                "signal")}
+    for name in connections:
+        strokes = [_stroke(p) for g in root.iter("{http://www.w3.org/2000/svg}g")
+                   if g.get("id") == name for p in g.iter("{http://www.w3.org/2000/svg}path")]
+        assert strokes, name
+        for stroke in strokes:
+            if name.endswith("-translational"):
+                assert stroke["stroke"] == style["color"], (name, stroke)
+                # matplotlib writes widths in points: 2.4 pt
+                assert float(stroke["stroke-width"]) == pytest.approx(style["linewidth"])
+                assert "stroke-dasharray" not in stroke, (name, stroke)
+            else:
+                assert stroke["stroke"] == STYLES["hydraulic"]["color"], (name, stroke)
+    # The legend names the rod links.
+    legend = diagram(mass_spring_cylinder()).axes[0].get_legend()
+    assert [t.get_text() for t in legend.get_texts()] == ["hydraulic line",
+                                                          "rod (translational)"]
+
+
+def test_each_new_part_has_its_symbol():
+    # The symbol is chosen by class: the four-quadrant machines are machines (circles), an
+    # electric motor or an engine is a prime mover, not a pump or motor of the circuit.
+    assert symbol_kind(OverCenterPump("p")) == "machine"
+    assert symbol_kind(FixedDisplacementMotor("m")) == "machine"
+    assert symbol_kind(DieselEngine("engine")) == "prime_mover"
+    assert symbol_kind(ElectricMotor("e_motor")) == "prime_mover"
+    assert symbol_kind(DoubleActingCylinder("c")) == "cylinder"
+    assert symbol_kind(GasAccumulator("a")) == "accumulator"
+    assert symbol_kind(Mass("load")) == "box"
+
+
+def test_the_rig_as_png(tmp_path):
+    diagram(mass_spring_cylinder(), tmp_path / "rig.png")
+    assert (tmp_path / "rig.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
