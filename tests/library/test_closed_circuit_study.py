@@ -322,6 +322,21 @@ def test_the_readme_table_is_the_studys(study_run):
             else:
                 assert float(b) == pytest.approx(float(a), rel=1e-2, abs=0.02), (mine[:2],
                                                                                  ours[0][k])
+    # The paragraph below the table.
+    text = " ".join((ROOT / "README.md").read_text().split())
+    cases = report["cases"]
+    thesis, closed, acc = (cases[k] for k in ("open_one_way", "closed_one_way",
+                                              "accumulator_one_way"))
+    assert "returns 173 kJ to the crankshaft and burns 21 g (2.9 %" in text
+    assert closed["E_recovered_J"] / 1e3 == pytest.approx(173, abs=1)
+    assert closed["fuel_saved_vs_thesis_kg"] * 1e3 == pytest.approx(21, abs=0.5)
+    assert 100 * closed["fuel_saved_vs_thesis_kg"] / thesis["fuel_mass_kg"] == pytest.approx(
+        2.9, abs=0.05)
+    assert "tracking five times closer" in text
+    assert thesis["rms_error_rpm"] / closed["rms_error_rpm"] == pytest.approx(5, abs=0.5)
+    assert "the accumulator returns 82 kJ but needs more at the pump" in text
+    assert acc["E_recovered_J"] / 1e3 == pytest.approx(82, abs=1)
+    assert acc["E_in_J"] > thesis["E_in_J"]
 
 
 # ----------------------------------------------------------------------- FMU
@@ -347,3 +362,38 @@ def test_the_closed_circuit_fmu_matches_the_native_simulation(tmp_path_factory, 
     assert report.passed, report.summary()
     assert max(s.max_relative for s in report.signals.values()) < 1e-4, report.summary()
     assert report.fmi_version.startswith("2")
+
+
+def test_the_guides_figures_are_the_studys(study_run):
+    """The figures docs/guide/closed_circuit.md states, from the study's own runs."""
+    report, results, _ = study_run
+    text = (ROOT / "docs" / "guide" / "closed_circuit.md").read_text()
+    cases = report["cases"]
+    # "to some 2230 rpm on the one-way cycle, 2790 rpm on the reversing one"
+    for key, shown in (("closed_one_way", 2230), ("closed_reversing", 2790)):
+        assert f"{shown} rpm" in text or f"{shown}\n  rpm" in text
+        assert cases[key]["engine_speed_range_rpm"][1] == pytest.approx(shown, abs=10)
+    # "After the first second the highest line pressure is 25.9 MPa ... 34.3 MPa"
+    for key, shown in (("closed_one_way", 25.9), ("closed_reversing", 34.3)):
+        res = results[key]
+        later = res.t > 1.0
+        peak = np.max(np.maximum(res["line_a.p"], res["line_b.p"])[later]) / 1e6
+        assert f"{shown} MPa" in text and peak == pytest.approx(shown, abs=0.05)
+    assert "38.7 MPa" in text
+    assert cases["closed_one_way"]["peak_pressure_Pa"] / 1e6 == pytest.approx(38.7, abs=0.05)
+    # "at most 20 % (pump) and 40 % (motor)"
+    from hydrocomp.components.efficiency import THESIS_MOTOR_LAW, THESIS_PUMP_LAW
+
+    assert "20 % (pump) and 40 % (motor)" in text
+    assert study.fitted_loss_law(THESIS_PUMP_LAW, "pump").max_loss_power_error == pytest.approx(
+        0.20, abs=0.005)
+    assert study.fitted_loss_law(THESIS_MOTOR_LAW, "motor").max_loss_power_error == (
+        pytest.approx(0.40, abs=0.005))
+    # "line A below the tank's pressure for some 0.2 s" (below -1 atm, on the output grid)
+    res = results["closed_one_way"]
+    assert "for some 0.2 s" in text
+    below = np.sum(np.diff(res.t, prepend=0.0)[res["line_a.p"] < -101325.0])
+    assert below == pytest.approx(0.2, abs=0.1)
+    # "the pump's shaft power falls below -35 kW" over 38-42 s
+    assert "falls below -35 kW" in text
+    assert res["pump.shaft_power"][window(res, 38.0, 42.0)].min() < -35e3
