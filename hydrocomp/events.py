@@ -732,13 +732,17 @@ def simulate_with_events(system: Component | Model, t_end: float | None = None, 
     times = np.concatenate(out_times)
     keep = np.isin(times, grid)
     times, values = times[keep], np.hstack(out_values)[:, keep]
-    units = {n: model.info(n).unit for n in model.observable_names}
-    return SimulationResult(times, model.observable_names, values,
-                            dict(zip(model.parameter_names, p.tolist())),
-                            {"wall_time": _time.perf_counter() - wall, "events": events,
-                             "segments": n_segments, **work,
-                             "solver": f"{integrators.solver if integrators else 'none'} "
-                                       f"from event to event"}, units)
+    units = {n: model.info(n).unit for n in [*model.observable_names, *model.parameter_names]}
+    result = SimulationResult(times, model.observable_names, values,
+                              dict(zip(model.parameter_names, p.tolist())),
+                              {"wall_time": _time.perf_counter() - wall, "events": events,
+                               "segments": n_segments, **work,
+                               "solver": f"{integrators.solver if integrators else 'none'} "
+                                         f"from event to event"}, units)
+    # The display units, as on simulate's results (in_units, to_csv(units="display")).
+    result.display_units = {n: model.info(n).display_unit for n in units
+                            if model.info(n).display_unit}
+    return result
 
 
 register_event_simulator(lambda system: bool(event_sources(system)), simulate_with_events)

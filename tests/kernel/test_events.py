@@ -146,3 +146,53 @@ def test_crossings_close_together_do_not_shrink_the_integrations():
     assert np.max(np.abs(crossings - expected)) < 1e-8
     assert res.stats["segments"] == 101
     assert res.stats["integrated"] < 60.0
+
+
+def test_an_event_route_result_carries_the_display_units():
+    from hydrocomp.components import Plug, PressureSource, SpeedSensor, SpeedSource
+
+    def bench(with_ball: bool) -> System:
+        system = System("s")
+        system.add(PressureSource("supply", pressure="50 bar"), Plug("plug"),
+                   SpeedSource("drive", speed="2000 rpm"), SpeedSensor("tach"))
+        system.connect(system.supply.port, system.plug.port)
+        system.connect(system.drive.flange, system.tach.flange)
+        if with_ball:
+            system.add(Ball("ball"))
+        return system
+
+    res = simulate(bench(True), 1.6, dt=0.1, rtol=1e-10, atol=1e-12)
+    assert res.stats["solver"].endswith("from event to event")
+    # The same display units as simulate's own route gives the bench without an event.
+    plain = simulate(bench(False), 1.6, dt=0.1)
+    assert "from event to event" not in plain.stats.get("solver", "")
+    assert plain.display_units, "the bench declares display units"
+    assert res.display_units == plain.display_units
+    assert res.display_units["supply.port.p"] == "bar"
+    assert res.display_units["drive.flange.w"] == "rpm"
+    # 50 bar and 2000 rpm as given: 1 bar = 1e5 Pa, 1 rpm = 2 pi / 60 rad/s by definition.
+    np.testing.assert_allclose(res["supply.port.p"], 50e5, rtol=1e-12)
+    values, unit = res.in_units("supply.port.p", "display")
+    assert unit == "bar"
+    np.testing.assert_allclose(values, 50.0, rtol=1e-12)
+    values, unit = res.in_units("drive.flange.w", "display")
+    assert unit == "rpm"
+    np.testing.assert_allclose(values, 2000.0, rtol=1e-12)
+    # A parameter too: its SI unit is known, so its display value is converted from it.
+    assert res.in_units("supply.pressure", "display")[1] == "bar"
+    np.testing.assert_allclose(res.in_units("supply.pressure", "display")[0], 50.0,
+                               rtol=1e-12)
+
+
+def test_an_event_route_result_writes_its_csv_in_display_units(tmp_path):
+    system = System("s")
+    from hydrocomp.components import Plug, PressureSource
+
+    system.add(PressureSource("supply", pressure="50 bar"), Plug("plug"), Ball("ball"))
+    system.connect(system.supply.port, system.plug.port)
+    res = simulate(system, 0.5, dt=0.1, rtol=1e-10, atol=1e-12)
+    path = res.to_csv(tmp_path / "run.csv", ["supply.port.p", "ball.h"], units="display")
+    header, first = path.read_text().splitlines()[:2]
+    assert header == "time [s],supply.port.p [bar],ball.h [m]"
+    # the ball is dropped from 1 m at t = 0, the supply at 50 bar
+    assert [float(v) for v in first.split(",")] == pytest.approx([0.0, 50.0, 1.0])
