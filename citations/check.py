@@ -6,9 +6,11 @@ Usage::
 
 THESIS_DIR holds the thesis as plain text (``*.txt``, a PDF extraction). PATH are the files or
 folders to check; without them, the product files of this checkout (README.md, docs/,
-hydrocomp/, examples/). The convention it checks is docs/develop/citations.md: a quotation is
-text in double quotes followed at once by its location in parentheses,
-``"verbatim text" (sec 5.5)``, ``"..." (Table 9)``, ``"..." (sec 2.6, Fig 6)``.
+hydrocomp/, examples/) and its tests (tests/; a folder's walk leaves out the checker's own
+tests, tests/test_citations.py, whose quotations are wrong on purpose). The convention it
+checks is docs/develop/citations.md: a quotation is text in double quotes followed at once by
+its location in parentheses, ``"verbatim text" (sec 5.5)``, ``"..." (Table 9)``,
+``"..." (sec 2.6, Fig 6)``.
 
 A quotation fails when
 
@@ -45,8 +47,12 @@ import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 
-#: The product files checked by default, relative to the checkout.
-DEFAULT_PATHS = ("README.md", "docs", "hydrocomp", "examples")
+#: The product files checked by default, relative to the checkout, and the tests (their
+#: comments and docstrings quote the thesis as the product does).
+DEFAULT_PATHS = ("README.md", "docs", "hydrocomp", "examples", "tests")
+#: Files a folder's walk leaves out, relative to the checkout: the checker's own tests, whose
+#: quotations are its inputs, wrong on purpose. A file named as a path is read all the same.
+SKIP_FILES = ("tests/test_citations.py",)
 #: Folders never entered: builds, generated pages, caches, environments.
 SKIP_DIRS = {"_build", "generated", "__pycache__", ".venv", ".venv-ci", ".git", "build", "dist"}
 #: File kinds read and how their prose is found.
@@ -491,6 +497,8 @@ def check_chunks(thesis: Thesis, chunks: list[Chunk]) -> tuple[list[Problem], in
 def product_files(paths: list[str]) -> list[Path]:
     """The files under ``paths`` (files or folders) whose kind is read, in a stable order."""
     files: list[Path] = []
+    checkout = Path(__file__).resolve().parent.parent
+    skipped = {(checkout / f).resolve() for f in SKIP_FILES}
     for p in map(Path, paths):
         if p.is_file():
             files.append(p)
@@ -499,7 +507,8 @@ def product_files(paths: list[str]) -> list[Path]:
             raise FileNotFoundError(f"no file or folder {p}")
         for root, dirs, names in os.walk(p):
             dirs[:] = sorted(d for d in dirs if d not in SKIP_DIRS and not d.startswith("."))
-            files.extend(Path(root, n) for n in sorted(names) if Path(n).suffix in SUFFIXES)
+            files.extend(Path(root, n) for n in sorted(names) if Path(n).suffix in SUFFIXES
+                         and Path(root, n).resolve() not in skipped)
     return files
 
 

@@ -216,3 +216,17 @@ def test_command_line_exit_status_and_report(tmp_path: Path) -> None:
     assert failed.stdout.splitlines() == [
         f'{bad}:2: "turns at a variable speed" (sec 1.1): not in the thesis']
     assert run(tmp_path / "absent", good).returncode == 2
+
+
+def test_the_tests_are_checked_but_not_the_checker_s_own_inputs(excerpt: check.Thesis) -> None:
+    assert "tests" in check.DEFAULT_PATHS
+    walked = {p.resolve() for p in check.product_files([str(ROOT / "tests")])}
+    # The tests' comments quote the thesis (test_swing.py cites sec 5.5 and sec 6.1) ...
+    assert (ROOT / "tests" / "library" / "test_swing.py").resolve() in walked
+    # ... but this file's quotations are the checker's inputs, wrong on purpose.
+    assert Path(__file__).resolve() not in walked
+    # Named as a path it is read: against the excerpt its misquotations are found, as the
+    # command-line test's "turns at a variable speed" (sec 1.1).
+    problems, _ = check.check_paths(excerpt, [__file__])
+    assert any(p.quote == "turns at a variable speed" and p.what == "not in the thesis"
+               for p in problems), problems

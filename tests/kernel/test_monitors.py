@@ -114,8 +114,9 @@ def test_the_cli_prints_each_warning_on_one_line(monkeypatch, capsys):
 
 
 # ------------------------------------------------------------------- operating envelope
-#: The default ratings (hydrocomp.components.utils): the thesis's "Max Pressure 35 MPa" as
-#: the rated pressure; a peak 8/7 above it and a rated speed of 3000 rpm are assumptions.
+#: The default ratings (hydrocomp.components.utils): the thesis's
+#: "Max Pressure 35 MPa" (appendix) as the rated pressure; a peak 8/7 above it and a rated
+#: speed of 3000 rpm are assumptions.
 PEAK_PRESSURE = 40e6
 RATED_SPEED = 3000 * 2 * math.pi / 60
 

@@ -71,8 +71,9 @@ def test_table8_reading_in_ideal_form():
 
 @pytest.mark.parametrize("motor", ["fixed", "variable"])
 def test_velocity_drive_saturates_in_the_fast_phases(results, motor):
-    # Sec 5.3: both drives "fail to reach the upper limits of this desired velocity ... the
-    # pump reaches the maximum flow limit and each controller reaches its saturation limit".
+    # Both drives "fail to reach the upper limits of this desired velocity" (sec 5.5), "most
+    # likely because the pump reaches the maximum flow limit and each controller reaches its
+    # saturation limit" (sec 6.1).
     summary, res = results[("velocity", motor)]
     fast = res["desired.y"] > 1999 * RPM
     assert np.mean(res["pump.swash_fraction"][fast] > 1 - 1e-3) > 0.5
@@ -85,7 +86,7 @@ def test_velocity_drive_saturates_in_the_fast_phases(results, motor):
 @pytest.mark.parametrize("motor", ["fixed", "variable"])
 def test_position_pid_follows_the_moving_target_without_saturating(moving_target, motor):
     summary, res = moving_target[motor]
-    # Figs 32-33, sec 5.3: the position PIDs do not reach the pump's saturation limit.
+    # Figs 32-33, sec 5.4: the position PIDs do not reach the pump's saturation limit.
     assert np.max(res["pump.swash_fraction"]) < 1 - 1e-3
     # The target ends at 111 rad (integral of the cycle through the gear, its header). The
     # slow integral (Ti = 38 s, 22 s) lets the position fall behind in the first half
@@ -98,8 +99,8 @@ def test_position_pid_follows_the_moving_target_without_saturating(moving_target
 
 
 def test_variable_motor_at_full_swash_within_seconds_on_the_moving_target(moving_target):
-    # Sec 5.5: "In approximately 3.5 seconds, the motor swash plate angle of the variable
-    # displacement motor model reaches its maximum limit of 17 degrees."
+    # "In approximately 3.5 seconds, the motor swash plate angle of the variable
+    # displacement motor model reaches its maximum limit of 17 degrees" (sec 5.5).
     _, res = moving_target["variable"]
     angle = np.degrees(res["motor.swash_angle"])
     assert res.t[np.argmax(angle > 16.9)] < 5.0
@@ -192,7 +193,8 @@ def test_computed_table_on_a_requested_grid():
 
 
 def test_schedule_is_indexed_by_the_filtered_motor_torque(results):
-    # Sec 3.6: the table is "based on motor speed and torque" (Fig 25's axis: motor torque).
+    # The table is "based on motor speed and torque" (sec 3.6); its torque is the motor's
+    # (Fig 25's axis).
     _, res = results[("velocity", "variable")]
     f = DisplacementTable.thesis().interpolant()
     ratio = np.clip(res["motor_speed.w"] / (2000 * RPM), 0.25, 1.0)
@@ -223,7 +225,7 @@ def test_make_up_valve_keeps_the_line_above_vacuum(results, control, motor):
 @pytest.mark.parametrize("control,motor", CASES)
 def test_the_cycle_stays_inside_the_rated_envelope(results, control, motor):
     """No warnings above means no rating was left: the ratings are monitored (the thesis's
-    "Max Pressure 35 MPa" as rated, 40 MPa peak and 3000 rpm assumed). The velocity cases
+    "Max Pressure 35 MPa" (appendix) as rated, 40 MPa peak and 3000 rpm assumed). The velocity cases
     exceed the rated 35 MPa at the relief valve (its 1 MPa override at full flow, a
     reconstruction), 35.8 MPa at most, short of the peak."""
     _, res = results[(control, motor)]

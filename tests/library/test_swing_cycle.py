@@ -49,8 +49,9 @@ def full_swash_speed(load_torque: float) -> float:
 
 
 def test_top_speed_is_beyond_what_the_pump_delivers():
-    # Sec 5.3: the drives "fail to reach the upper limits of this desired velocity" because
-    # "the pump reaches the maximum flow limit": the cycle's top speed must be out of reach.
+    # The drives "fail to reach the upper limits of this desired velocity" (sec 5.5) because
+    # "the pump reaches the maximum flow limit" (sec 6.1): the cycle's top speed must be out
+    # of reach.
     cycle = work_cycle()
     top = cycle.speed.values.max()
     assert top == pytest.approx(2000 * RPM)  # the top of Fig 6's axis
@@ -70,7 +71,7 @@ def test_load_torque_within_fig7_and_shifted_twenty_seconds():
     values = cycle.load_torque.values
     assert values.min() >= 0.0 and values.max() <= 200.0  # Fig 7's axis
     # Sec 5.1: the disturbance while digging and carrying, i.e. on [0, 40) and [80, 120) s of
-    # the speed cycle; sec 5.3: started twenty seconds sooner, so on [-20, 20), [60, 100),
+    # the speed cycle; sec 5.5: started twenty seconds sooner, so on [-20, 20), [60, 100),
     # [140, 180) s.
     t = np.arange(0.0, 160.0, 0.5)
     expected = np.where(((t + 20.0) % 80.0) < 40.0, 200.0, 25.0)
@@ -89,7 +90,8 @@ def test_position_target_is_the_continuous_integral_of_the_speed():
     t = np.linspace(0.0, 160.0, 160_001)
     reference = cumulative_trapezoid(cycle.speed(t), t, initial=0.0) / PARAMS.gear_ratio
     np.testing.assert_allclose(cycle.target_angle(t), reference, atol=1e-6)
-    # Fig 36's axis, "Excavator Position (rad)" 0-120: the target ends between 100 and 120.
+    # The axis of "Excavator Position (rad)" (Fig 36), 0-120: the target ends between 100
+    # and 120.
     assert 100.0 < cycle.target_angle(160.0) <= 120.0
     # The circuit integrates the same target as a state: continuous, and equal to it.
     model = swing_circuit(SwingCase("position", "fixed",
