@@ -10,15 +10,18 @@ source, so that the fuel comes from the engine's BSFC map:
   engine's shaft);
 - ``accumulator``: the open circuit with a gas accumulator that stores the swing's braking
   energy and returns it on the next acceleration (`RegenerationValves`, the library's
-  assumption of a valve arrangement, documented there).
+  assumption of a valve arrangement, documented there);
+- ``directional``: the open circuit with a proportional 4/3 directional valve, so that it
+  can run the reversing cycle (`directional_circuit`); it brakes by throttling, returning
+  nothing.
 
 Every circuit keeps the thesis's inertia, gear, relief setting, PID velocity controller
 (Table 8's fixed-motor velocity gains, as `excavator.study_gains`) and work cycle
 (`excavator.work_cycle()`); the engine's governor holds the thesis's "Pump Speed 2000 RPM"
 (Table 9). `reversing_cycle` is the variant in which the swing comes back through the same
-angle (negative desired speed on the return phases), for the closed circuit; the open
-circuits cannot reverse (their pump swash is in [0, 1] and the motor's inlet is always the
-pump's line) without a directional valve, which this study does not add.
+angle (negative desired speed on the return phases), for the closed and the directional
+circuits; the open and accumulator circuits cannot reverse (their pump swash is in [0, 1]
+and the motor's inlet is always the pump's line).
 
 The engine (`engine`): `DieselEngine`'s illustrative maps with their torques scaled by
 `ENGINE_TORQUE_SCALE`, and `AUXILIARY_TORQUE` of other consumers on its crankshaft, the
@@ -83,7 +86,12 @@ from ..components.prime_movers import (
 )
 from ..components.sources import TableSource, TorqueSource
 from ..components.utils import smooth_ramp
-from ..components.valves import CrossPortRelief, FlushingValve, orifice_flow
+from ..components.valves import (
+    CrossPortRelief,
+    FlushingValve,
+    ProportionalDirectionalValve,
+    orifice_flow,
+)
 from ..design.lookup import TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES
 from ..errors import SimulationError
 from ..ports import HydraulicPort
@@ -100,7 +108,7 @@ from .excavator import (
 )
 
 #: The circuits of the study.
-CIRCUITS = ("open", "closed", "accumulator")
+CIRCUITS = ("open", "closed", "accumulator", "directional")
 #: The work cycles: the thesis's one-way cycle and the reversing variant.
 CYCLES = ("one_way", "reversing")
 OUTPUT_STEP = 0.02  # s, as the thesis study's
@@ -418,14 +426,15 @@ def _swing_mechanics(s: System, p: SwingParameters, load: TimeTable) -> None:
     s.connect(s.swing_gear.flange_b, s.swing_angle.flange)
 
 
-def _controller(s: System, cycle: WorkCycle, y_min: float) -> None:
+def _controller(s: System, cycle: WorkCycle, y_min: float, to_pump: bool = True) -> None:
     gains = study_gains("velocity", "fixed")
     s.add(PID("controller", k=gains.k, Ti=gains.Ti, Td=gains.Td, Nd=gains.Nd, Tt=gains.Tt,
               y_min=y_min, y_max=1.0, error_nominal=10.0),
           TableSource("desired", table=cycle.speed, unit="rad/s"))
     s.connect(s.motor_speed.w, s.controller.measurement)
     s.connect(s.desired.y, s.controller.setpoint)
-    s.connect(s.controller.y, s.pump.swash_fraction)
+    if to_pump:
+        s.connect(s.controller.y, s.pump.swash_fraction)
 
 
 def _quadrature(s: System, name: str, power: ca.SX, description: str) -> ca.SX:
@@ -502,6 +511,99 @@ def open_circuit(params: SwingParameters | None = None, cycle: WorkCycle | None 
                     "energy that entered the accumulator")
         _quadrature(s, "recovered", ca.fmax(-acc_power, 0.0),
                     "energy the accumulator returned to the motor inlet")
+    return s
+
+
+class DirectionalLogic(Component):
+    """The open circuit's reversing control (the library's assumption): the PID's signed
+    output u in [-1, 1] sets the pump's swash to its magnitude and the 4/3 valve's spool to
+    its sign, the spool fully over within a small band::
+
+        swash = sqrt(u^2 + width^2) - width         (in [0, 1))
+        spool = tanh(u / spool_band)                (in (-1, 1))
+
+    # Parameters
+    - `spool_band` [1]: control signal over which the spool strokes (0.05).
+    - `width` [1]: rounding of the magnitude at u = 0 (0.005).
+
+    # Ports
+    - input `u` [1]; outputs `swash`, `spool` [1].
+    """
+
+    spool_band = Parameter(0.05, "1", "control signal over which the spool strokes", min=0.0,
+                           min_inclusive=False)
+    width = Parameter(0.005, "1", "rounding of the magnitude at zero", min=0.0,
+                      min_inclusive=False)
+
+    def build(self) -> None:
+        u = self.input("u", unit="1")
+        self.output("swash", ca.sqrt(u**2 + self.width**2) - self.width, unit="1")
+        self.output("spool", ca.tanh(u / self.spool_band), unit="1")
+
+
+#: Full area of each path of the open circuit's 4/3 valve [m^2] (the library's assumption:
+#: about 0.6 MPa per path at the thesis's full pump flow, 280 L/min).
+DIRECTIONAL_VALVE_AREA = 2.0e-4
+
+
+def directional_circuit(params: SwingParameters | None = None,
+                        cycle: WorkCycle | None = None) -> System:
+    """The thesis's open circuit with a proportional 4/3 directional valve between the pump's
+    line and the motor, so that the swing can reverse: the pump (the thesis's, one-way)
+    feeds port P, T returns to the tank, A and B are the motor's two lines, each with an
+    anti-cavitation check from the tank, and a cross-port relief pair at the thesis's 35 MPa
+    between them. `DirectionalLogic` turns the PID's signed output into the swash and the
+    spool; a braking swing (u < 0 while turning forward) pumps into the pump's line through
+    the valve, against its relief: the energy is dissipated, not recovered. The thesis's
+    one-quadrant laws are evaluated, as the machines regularize them, in every quadrant."""
+    p = params or SwingParameters()
+    cycle = cycle or reversing_cycle()
+    s = System("swing_directional")
+    _engine_with_auxiliary(s, p)
+    s.add(
+        VariableDisplacementPump("pump", displacement=p.pump_displacement,
+                                 viscosity=p.viscosity, efficiency=p.pump_law,
+                                 regularization=p.regularization),
+        Hose("hose", p_start=p.initial_pressure),
+        LaminarLeakage("leakage"),
+        ReliefValve("relief", cracking_pressure=p.relief_pressure),
+        CheckValve("makeup", transition_width=p.makeup_transition_width),
+        FixedDisplacementMotor("motor", displacement=p.motor_displacement,
+                               viscosity=p.viscosity, efficiency=p.motor_law,
+                               regularization=p.regularization),
+        Tank("tank"),
+        ProportionalDirectionalValve("valve", max_area=DIRECTIONAL_VALVE_AREA),
+        Hose("line_a", p_start=0.0), Hose("line_b", p_start=0.0),
+        CheckValve("anticav_a", transition_width=p.makeup_transition_width),
+        CheckValve("anticav_b", transition_width=p.makeup_transition_width),
+        CrossPortRelief("port_relief", cracking_pressure=p.relief_pressure),
+        DirectionalLogic("logic"),
+    )
+    _swing_mechanics(s, p, cycle.load_torque)
+    s.connect(s.engine.flange, s.pump.flange)
+    s.connect(s.tank.port, s.pump.port_a, s.leakage.port_b, s.relief.port_b, s.makeup.port_a,
+              s.valve.port_t, s.anticav_a.port_a, s.anticav_b.port_a)
+    s.connect(s.pump.port_b, s.hose.port_a, s.leakage.port_a, s.relief.port_a,
+              s.makeup.port_b, s.valve.port_p)
+    s.connect(s.valve.port_a, s.line_a.port_a, s.anticav_a.port_b, s.port_relief.port_a,
+              s.motor.port_a)
+    s.connect(s.valve.port_b, s.line_b.port_a, s.anticav_b.port_b, s.port_relief.port_b,
+              s.motor.port_b)
+    _controller(s, cycle, y_min=-1.0, to_pump=False)
+    s.connect(s.controller.y, s.logic.u)
+    s.connect(s.logic.swash, s.pump.swash_fraction)
+    s.connect(s.logic.spool, s.valve.spool)
+    _energy_accounts(s)
+    _engine_accounts(s)
+    for part in ("valve", "port_relief"):
+        _quadrature(s, f"{part}_loss", getattr(s, part).symbol("loss_power"),
+                    f"integrated loss power of {part}")
+    for part in ("anticav_a", "anticav_b"):
+        _quadrature(s, f"{part}_loss", getattr(s, part).symbol("q") * getattr(s, part).symbol(
+            "dp"), f"integrated loss power of {part}")
+    _quadrature(s, "lines_stored", sum(
+        line.symbol("p") * (line.symbol("port_a.q") + line.symbol("port_b.q"))
+        for line in (s.line_a, s.line_b)), "compression work stored in the motor's lines")
     return s
 
 
@@ -595,14 +697,19 @@ def circuit(name: str, cycle: WorkCycle | None = None,
         return open_circuit(params, cycle, accumulator=True)
     if name == "closed":
         return closed_circuit(params, cycle)
+    if name == "directional":
+        return directional_circuit(params, cycle)
     raise ValueError(f"closed-circuit study: circuit must be one of {CIRCUITS}, got {name!r}")
 
 
 def applicable(circuit_name: str, cycle_name: str) -> str | None:
     """Why a circuit cannot run a cycle, or None if it can."""
-    if cycle_name == "reversing" and circuit_name != "closed":
+    if cycle_name == "reversing" and circuit_name in ("open", "accumulator"):
         # The pump's swash is in [0, 1] and the motor's inlet is always the pump's line.
         return "not applicable: a one-way pump, and no directional valve to reverse the motor"
+    if cycle_name == "one_way" and circuit_name == "directional":
+        # On the one-way cycle it is the open circuit with its valve held open.
+        return "not run: the one-way cycle needs no directional valve (the open circuit)"
     return None
 
 
@@ -653,6 +760,9 @@ def energy_terms(circuit_name: str) -> dict[str, tuple[str, ...]]:
     if circuit_name == "accumulator":
         losses += ("valves_loss",)
         stored += ("return_line_stored", "accumulator_stored")
+    if circuit_name == "directional":
+        losses += ("valve_loss", "port_relief_loss", "anticav_a_loss", "anticav_b_loss")
+        stored += ("lines_stored",)
     return {"input": ("pump_shaft",), "losses": losses, "stored": stored, "load": ("load",)}
 
 
@@ -685,6 +795,9 @@ def summarize(circuit_name: str, cycle_name: str, res: SimulationResult) -> dict
     if circuit_name == "closed":
         pressures = np.maximum(res["line_a.p"], res["line_b.p"])
         shaft = res["pump.shaft_power"] + res["charge.shaft_power"]
+    elif circuit_name == "directional":
+        pressures = np.maximum.reduce([res["hose.p"], res["line_a.p"], res["line_b.p"]])
+        shaft = res["pump.shaft_power"]
     else:
         pressures = res["hose.p"]
         shaft = res["pump.shaft_power"]
@@ -712,6 +825,10 @@ def summarize(circuit_name: str, cycle_name: str, res: SimulationResult) -> dict
 
 
 # ------------------------------------------------------------------------- the study
+#: The open circuit each cycle's cases are compared with: the thesis's on the one-way cycle,
+#: the open circuit with its 4/3 valve on the reversing one.
+OPEN_REFERENCE = {"one_way": "open", "reversing": "directional"}
+
 #: The columns of the table: (key, header, factor to the unit of the header).
 TABLE_COLUMNS = (
     ("E_in_J", "E_in [kJ]", 1e-3), ("E_recovered_J", "recovered [kJ]", 1e-3),
@@ -724,11 +841,14 @@ TABLE_COLUMNS = (
 def run_all(out_dir: Path | None = None, figures: bool = True,
             results: dict[str, SimulationResult] | None = None) -> dict[str, Any]:
     """Every circuit on every cycle it can run (the others with their reason), with the
-    differences against the thesis's open circuit on the one-way cycle; writes
+    differences against the open circuit on the same cycle (`OPEN_REFERENCE`); writes
     ``closed_circuit.csv``, ``closed_circuit.md``, ``summary.json`` and the figures when
     `out_dir` is given. `results`, when given, receives the trajectories by case key
     (``closed_reversing``)."""
-    runs = [(c, k) for k in CYCLES for c in CIRCUITS]
+    # A circuit 'not run' on a cycle is left out of the table (the directional valve on the
+    # one-way cycle would be the open circuit again).
+    runs = [(c, k) for k in CYCLES for c in CIRCUITS
+            if not (applicable(c, k) or "").startswith("not run")]
     progress = Progress(sum(applicable(c, k) is None for c, k in runs),
                         "closed-circuit: swing cases", unit="case")
     report: dict[str, Any] = {"cases": {}, "not_applicable": {}}
@@ -742,10 +862,12 @@ def run_all(out_dir: Path | None = None, figures: bool = True,
         report["cases"][f"{c}_{k}"] = summary
         progress.update()
     progress.close()
-    reference = report["cases"]["open_one_way"]
+    # Each case against the open circuit on the same cycle: the thesis's on the one-way
+    # cycle, with its 4/3 valve (the only open circuit that reverses) on the reversing one.
     for summary in report["cases"].values():
-        summary["fuel_saved_vs_thesis_kg"] = reference["fuel_mass_kg"] - summary["fuel_mass_kg"]
-        summary["E_in_saved_vs_thesis_J"] = reference["E_in_J"] - summary["E_in_J"]
+        reference = report["cases"][f"{OPEN_REFERENCE[summary['cycle']]}_{summary['cycle']}"]
+        summary["fuel_saved_vs_open_kg"] = reference["fuel_mass_kg"] - summary["fuel_mass_kg"]
+        summary["E_in_saved_vs_open_J"] = reference["E_in_J"] - summary["E_in_J"]
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "summary.json").write_text(json.dumps(report, indent=2))
@@ -760,7 +882,7 @@ def write_csv(report: dict[str, Any], path: Path) -> None:
     """The table in SI units, one row a case."""
     keys = ["circuit", "cycle", "E_in_J", "E_recovered_J", "E_engine_J", "fuel_mass_kg",
             "fuel_energy_J", "peak_pressure_Pa", "rms_error_rpm", "energy_balance_residual_J",
-            "fuel_saved_vs_thesis_kg", "E_in_saved_vs_thesis_J"]
+            "fuel_saved_vs_open_kg", "E_in_saved_vs_open_J"]
     with path.open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(keys)
@@ -773,7 +895,7 @@ def write_csv(report: dict[str, Any], path: Path) -> None:
 
 def markdown_table(report: dict[str, Any]) -> str:
     """The table as Markdown (the README's "Beyond the thesis" table)."""
-    head = ["circuit", "cycle"] + [h for _, h, _ in TABLE_COLUMNS] + ["fuel saved [g]"]
+    head = ["circuit", "cycle"] + [h for _, h, _ in TABLE_COLUMNS] + ["fuel saved vs open [g]"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for summary in report["cases"].values():
         cells = [summary["circuit"], summary["cycle"].replace("_", "-")]
@@ -781,7 +903,7 @@ def markdown_table(report: dict[str, Any]) -> str:
             value = summary[key] * factor
             cells.append(f"{value:.2e}" if key == "energy_balance_residual_J"
                          else f"{value:.1f}" if abs(value) >= 10 else f"{value:.2f}")
-        cells.append(f"{summary['fuel_saved_vs_thesis_kg'] * 1e3:.1f}")
+        cells.append(f"{summary['fuel_saved_vs_open_kg'] * 1e3:.1f}")
         lines.append("| " + " | ".join(cells) + " |")
     for key, reason in report["not_applicable"].items():
         circuit_name, cycle_name = key.split("_", 1)

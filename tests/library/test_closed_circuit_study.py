@@ -52,7 +52,7 @@ def window(res, t0, t1):
 
 # ----------------------------------------------------------------------- energy balance
 @pytest.mark.parametrize("key", ["open_one_way", "closed_one_way", "accumulator_one_way",
-                                 "closed_reversing"])
+                                 "closed_reversing", "directional_reversing"])
 def test_energy_balance_of_each_circuit_closes(study_run, key):
     report, results, _ = study_run
     summary, res = report["cases"][key], results[key]
@@ -135,6 +135,30 @@ def test_the_motor_reverses_on_the_reversing_cycle(study_run):
     assert abs(res["swing_angle.angle"][np.searchsorted(res.t, 80.0)]) < 0.05 * forward
 
 
+def test_the_open_circuit_reverses_through_its_directional_valve_and_returns_nothing(
+        study_run):
+    report, results, _ = study_run
+    res = results["directional_reversing"]
+    w = res["motor_speed.w"] / RPM
+    assert w[np.searchsorted(res.t, 35.0)] > 1800 and w[np.searchsorted(res.t, 75.0)] < -1800
+    # Forward: P -> A (spool > 0, line A the high one); reverse: P -> B.
+    for t, high, low in ((35.0, "line_a.p", "line_b.p"), (75.0, "line_b.p", "line_a.p")):
+        k = int(np.searchsorted(res.t, t))
+        assert res[high][k] > res[low][k] + 2e6
+        assert np.sign(res["valve.spool"][k]) == np.sign(w[k])
+    # The one-way pump never motors: braking is throttled in the valve and its reliefs.
+    assert res["pump.shaft_power"].min() > 0
+    case = report["cases"]["directional_reversing"]
+    assert case["E_recovered_J"] == 0.0
+    braking = window(res, 38.0, 42.0)
+    assert res["valve.loss_power"][braking].max() > 20e3
+    # Against the closed circuit on the same cycle: more at the pump, more fuel.
+    closed = report["cases"]["closed_reversing"]
+    assert case["E_in_J"] > closed["E_in_J"] and case["fuel_mass_kg"] > closed["fuel_mass_kg"]
+    assert "directional_one_way" not in report["cases"]
+    assert "directional_one_way" not in report["not_applicable"]
+
+
 def test_the_reversing_cycle_returns_through_the_same_angle():
     one_way, cycle = work_cycle(), study.reversing_cycle()
     # The integral of the desired speed through the gear, exact on the piecewise-linear
@@ -154,7 +178,7 @@ def test_the_reversing_cycle_returns_through_the_same_angle():
 def test_the_open_circuits_cannot_run_the_reversing_cycle(study_run):
     report, _, _ = study_run
     for name in ("open", "accumulator"):
-        assert "directional valve" in report["not_applicable"][f"{name}_reversing"]
+        assert "no directional valve" in report["not_applicable"][f"{name}_reversing"]
         with pytest.raises(ValueError, match=f"{name} circuit, reversing cycle"):
             study.run_case(name, "reversing")
 
@@ -213,12 +237,18 @@ def test_recovered_energy_and_fuel_difference_against_the_thesis_circuit(study_r
     assert thesis["E_recovered_J"] == 0.0
     assert closed["E_recovered_J"] > 100e3
     # The closed circuit needs less at the pump shaft and burns less fuel.
-    assert closed["fuel_saved_vs_thesis_kg"] == pytest.approx(
+    assert closed["fuel_saved_vs_open_kg"] == pytest.approx(
         thesis["fuel_mass_kg"] - closed["fuel_mass_kg"])
-    assert closed["fuel_saved_vs_thesis_kg"] > 0
-    assert closed["E_in_saved_vs_thesis_J"] == pytest.approx(
+    assert closed["fuel_saved_vs_open_kg"] > 0
+    assert closed["E_in_saved_vs_open_J"] == pytest.approx(
         thesis["E_in_J"] - closed["E_in_J"])
-    assert closed["E_in_saved_vs_thesis_J"] > 0
+    assert closed["E_in_saved_vs_open_J"] > 0
+    # On the reversing cycle against the open circuit with its 4/3 valve.
+    reverse, directional = cases["closed_reversing"], cases["directional_reversing"]
+    assert reverse["fuel_saved_vs_open_kg"] == pytest.approx(
+        directional["fuel_mass_kg"] - reverse["fuel_mass_kg"])
+    assert reverse["fuel_saved_vs_open_kg"] > closed["fuel_saved_vs_open_kg"]
+    assert directional["fuel_saved_vs_open_kg"] == 0.0
     # The accumulator gives back part of what it took.
     acc = cases["accumulator_one_way"]
     assert 0 < acc["E_recovered_J"] < acc["E_accumulator_charged_J"]
@@ -226,10 +256,10 @@ def test_recovered_energy_and_fuel_difference_against_the_thesis_circuit(study_r
     with (out / "closed_circuit.csv").open() as f:
         rows = {(r["circuit"], r["cycle"]): r for r in csv.DictReader(f)}
     row = rows[("closed", "one_way")]
-    assert float(row["fuel_saved_vs_thesis_kg"]) == pytest.approx(
-        closed["fuel_saved_vs_thesis_kg"])
+    assert float(row["fuel_saved_vs_open_kg"]) == pytest.approx(
+        closed["fuel_saved_vs_open_kg"])
     assert float(row["E_recovered_J"]) == pytest.approx(closed["E_recovered_J"])
-    assert "directional valve" in rows[("open", "reversing")]["E_in_saved_vs_thesis_J"]
+    assert "directional valve" in rows[("open", "reversing")]["E_in_saved_vs_open_J"]
     for name in ("closed_circuit.md", "summary.json", "closed_circuit_one_way.png",
                  "closed_circuit_reversing.png"):
         assert (out / name).stat().st_size > 100, name
@@ -329,12 +359,17 @@ def test_the_readme_table_is_the_studys(study_run):
                                               "accumulator_one_way"))
     assert "returns 173 kJ to the crankshaft and burns 21 g (2.9 %" in text
     assert closed["E_recovered_J"] / 1e3 == pytest.approx(173, abs=1)
-    assert closed["fuel_saved_vs_thesis_kg"] * 1e3 == pytest.approx(21, abs=0.5)
-    assert 100 * closed["fuel_saved_vs_thesis_kg"] / thesis["fuel_mass_kg"] == pytest.approx(
+    assert closed["fuel_saved_vs_open_kg"] * 1e3 == pytest.approx(21, abs=0.5)
+    assert 100 * closed["fuel_saved_vs_open_kg"] / thesis["fuel_mass_kg"] == pytest.approx(
         2.9, abs=0.05)
+    assert "on the reversing cycle it saves 51 g (6.7 %) against the directional valve" in text
+    reverse, directional = cases["closed_reversing"], cases["directional_reversing"]
+    assert reverse["fuel_saved_vs_open_kg"] * 1e3 == pytest.approx(51, abs=0.5)
+    assert 100 * reverse["fuel_saved_vs_open_kg"] / directional["fuel_mass_kg"] == (
+        pytest.approx(6.7, abs=0.05))
     assert "tracking five times closer" in text
     assert thesis["rms_error_rpm"] / closed["rms_error_rpm"] == pytest.approx(5, abs=0.5)
-    assert "the accumulator returns 82 kJ but needs more at the pump" in text
+    assert "The accumulator returns 82 kJ but needs more at the pump" in text
     assert acc["E_recovered_J"] / 1e3 == pytest.approx(82, abs=1)
     assert acc["E_in_J"] > thesis["E_in_J"]
 
