@@ -945,7 +945,7 @@ def plot(results: dict[str, SimulationResult], out_dir: Path) -> None:
             ax.legend(loc="best", fontsize=8)
         axes[-1].set_xlabel("time [s]")
         fig.suptitle(f"Swing work cycle ({cycle_name.replace('_', '-')}), diesel-driven: "
-                     "open, closed and accumulator circuits")
+                     f"the {', '.join(runs)} circuits")
         fig.tight_layout()
         fig.savefig(out_dir / f"closed_circuit_{cycle_name}.png", dpi=110)
         plt.close(fig)
