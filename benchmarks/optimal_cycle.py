@@ -2,7 +2,8 @@
 the same problem, and the interval Hessian against CasADi's whole-NLP Hessian.
 
     python benchmarks/optimal_cycle.py [--t-end 5] [--dt 0.1] [--control velocity]
-        [--motor fixed] [--whole-cycle] [--casadi-hessian] [--windows 20]
+        [--motor fixed] [--position-task point_to_point] [--whole-cycle] [--casadi-hessian]
+        [--windows 20]
 
 Every route solves `hydrocomp.library.optimal_cycle.solve_cycle`'s problem (tracking band
 widened to contain the PID trajectory, started from the PID's controls held on the grid,
@@ -16,7 +17,9 @@ time ratios measured in the same run. ``--whole-cycle`` adds the default colloca
 of the whole 160 s cycle (target: under 2 minutes on a 0.1 s grid), ``--casadi-hessian``
 the whole cycle with CasADi's Hessian beside it (minutes). ``--windows W`` adds the cycle
 cut into windows of W seconds, each solved alone from the held PID's state
-(`solve_windows`). No assertion: a measurement.
+(`solve_windows`, on the moving target for position control). Position control solves
+``--position-task``: the point-to-point task within its bound (`position_bound`, not
+widened around the PID) or the moving target. No assertion: a measurement.
 """
 
 from __future__ import annotations
@@ -34,11 +37,11 @@ from hydrocomp.library.swing_study import run_case  # noqa: E402
 
 
 def measure(control: str, method: str, motor: str, t_end: float | None, dt: float, pid,
-            hessian: str | None = None) -> dict:
+            hessian: str | None = None, task: str = "point_to_point") -> dict:
     wall = time.perf_counter()
     options = {"max_iter": 3000, **({"hessian": hessian} if hessian else {})}
     bound = solve_cycle(control, motor, t_end=t_end, dt=dt, method=method, pid=pid,
-                        solver_options=options)
+                        solver_options=options, position_task=task)
     opt = bound.optimal
     label = method if method == "single_shooting" else f"collocation/{hessian or 'default'}"
     return {"method": label, "horizon": opt.t[-1], "intervals": bound.problem.N,
@@ -54,32 +57,39 @@ def main() -> None:
     parser.add_argument("--dt", type=float, default=0.1)
     parser.add_argument("--motor", choices=["fixed", "variable"], default="fixed")
     parser.add_argument("--control", choices=["velocity", "position"], default="velocity")
+    parser.add_argument("--position-task", choices=["point_to_point", "moving_target"],
+                        default="point_to_point")
     parser.add_argument("--whole-cycle", action="store_true")
     parser.add_argument("--casadi-hessian", action="store_true",
                         help="with --whole-cycle: also CasADi's whole-NLP Hessian")
     parser.add_argument("--windows", type=float, default=0.0,
                         help="also solve the cycle in independent windows of this width [s]")
     args = parser.parse_args()
-    # The optimum is solved on work_cycle() (the moving target for position control).
-    _, pid = run_case(SwingCase(args.control, args.motor, position_task="moving_target"))
+    # The PID reference runs the task the optimum is solved on.
+    task = args.position_task
+    _, pid = run_case(SwingCase(args.control, args.motor, position_task=task))
     if args.windows:
         print(f"{'window [s]':>12}{'iter':>6}{'time [s]':>10}{'E_in [kJ]':>11}"
               f"{'held PID [kJ]':>15}  status")
+        # The windows follow work_cycle() (the moving target for position control).
+        windows_pid = pid if args.control == "velocity" or task == "moving_target" else None
         for w in solve_windows(args.control, args.motor, width=args.windows, dt=args.dt,
-                               pid=pid):
+                               pid=windows_pid):
             opt = w.optimal
             print(f"{w.t_start:>5.0f}-{w.t_start + args.windows:<6.0f}"
                   f"{opt.stats['iterations']:>6}{opt.stats['solve_time_s']:>10.1f}"
                   f"{w.energy / 1e3:>11.1f}{w.pid_held_energy / 1e3:>15.1f}  {opt.status}")
     case = (args.control, args.motor)
-    rows = [measure(case[0], "collocation", case[1], args.t_end, args.dt, pid),
-            measure(case[0], "collocation", case[1], args.t_end, args.dt, pid, "casadi"),
-            measure(case[0], "single_shooting", case[1], args.t_end, args.dt, pid)]
+    rows = [measure(case[0], "collocation", case[1], args.t_end, args.dt, pid, task=task),
+            measure(case[0], "collocation", case[1], args.t_end, args.dt, pid, "casadi",
+                    task=task),
+            measure(case[0], "single_shooting", case[1], args.t_end, args.dt, pid,
+                    task=task)]
     if args.whole_cycle:
-        rows.append(measure(case[0], "collocation", case[1], None, args.dt, pid))
+        rows.append(measure(case[0], "collocation", case[1], None, args.dt, pid, task=task))
         if args.casadi_hessian:
             rows.append(measure(case[0], "collocation", case[1], None, args.dt, pid,
-                                "casadi"))
+                                "casadi", task=task))
     print(f"{'route':<22}{'horizon':>8}{'N':>6}{'NLP vars':>10}{'iter':>6}{'time [s]':>10}"
           f"{'E_in [kJ]':>12}  status")
     for r in rows:

@@ -11,12 +11,20 @@ minimizing the pump shaft energy E_in (a quadrature state of the DAE), subject t
   so the band's upper edge follows the fastest coast-down under the load torque alone, and
   wherever the PID's own trajectory leaves the band the band is widened to include it: the
   optimum tracks at every instant at least as well as the PID does (or within the band);
-- **position control**: the swing angle within a tolerance of the target (held, or the
-  desired speed integrated through the gear), widened in the same way to contain the PID's
-  trajectory: the optimum is at every instant at least as close to the target as the PID.
+- **position control, point-to-point task** (the default, `PositionTask`): the swing angle
+  within `DEFAULT_ANGLE_TOLERANCE` of the location during each dwell and at the end of each
+  move, and during a move no more than `MOVE_LAG_TIME` seconds of the move behind the
+  desired angle and never past the location (`position_bound`). The bound is not widened:
+  where the PID leaves it the summary says so, phase by phase (`bound_excess_by_phase`),
+  and the optimum is compared with the best controller found that keeps the bound
+  (`comparison_controller`);
+- **position control, moving target** (``position_task="moving_target"``, or a `cycle`):
+  the swing angle within a tolerance of the target (held, or the desired speed integrated
+  through the gear), widened like the speed band to contain the PID's trajectory.
 
-So the PID + table trajectory is feasible for the same problem, and the optimum's E_in is a
-lower bound on it: `summary["pid"]` stands beside `summary["optimal"]`.
+Where the band is widened, the PID + table trajectory is feasible for the same problem, and
+the optimum's E_in is a lower bound on it: `summary["pid"]` stands beside
+`summary["optimal"]`.
 
 CLI: ``hydrocomp optimal-cycle --control velocity --motor variable --out DIR`` writes
 ``summary.json``, ``trajectories.csv`` and plots.
@@ -55,12 +63,17 @@ from ..validation import number_type
 from .excavator import (
     ENERGY_TERMS,
     RPM,
+    ControllerSettings,
+    PositionTask,
     SwingCase,
     SwingParameters,
     WorkCycle,
     _assemble,
     _energy_accounts,
+    case_cycle,
     initial_conditions,
+    position_task,
+    study_gains,
     work_cycle,
 )
 from .solver_progress import IpoptProgress
@@ -69,8 +82,35 @@ from .swing_study import THESIS_TABLE11, run_case
 #: Half-width of the velocity tracking band [rad/s] (about 30 rpm, the PID's unsaturated
 #: RMS error in the README's Table 11).
 DEFAULT_BAND = 30 * RPM
-#: Half-width of the swing-angle band around the held target [rad].
+#: Half-width of the swing-angle band around the held target [rad]; on the point-to-point
+#: task, how far from the location the swing may stand during a dwell and at the end of a
+#: move. The library's assumption: the thesis asks the load to be placed "accurately"
+#: (sec 5.5) and states no tolerance.
 DEFAULT_ANGLE_TOLERANCE = math.radians(1.0)
+#: How far the swing may trail the desired angle during a move of the point-to-point task,
+#: as the time [s] the move takes to cover that angle: one second of the move (at the
+#: task's 311.25 rpm through the 166:1 gear, 11.25 deg). The library's assumption, chosen
+#: from the task's own numbers: the circuit spins the swing up to the move speed within a
+#: fraction of a second at the relief pressure, so one second of the move leaves room for
+#: the spin-up where the desired speed steps, and is a tenth of the first move (8 s).
+#: Ahead of the desired angle the swing may run up to the location (plus the tolerance):
+#: the circuit brakes only through the load torque (one-way flow), and coasting down from
+#: the move speed under the return's 25 N m covers (32.59 rad/s)^2 / (2 * 25 / 7.2579 N m
+#: per kg m^2) / 166 = 0.93 rad (53 deg) of swing, so to stop at the location any controller
+#: of this circuit must lead the desired angle by up to that much before the move ends.
+MOVE_LAG_TIME = 1.0
+#: Control grid [s] of the point-to-point task by default (the CLI's ``--dt``). While the
+#: swing dwells the optimum lets the load turn it back with the pump near zero and the line
+#: near zero pressure, where the circuit is sharp on the 0.1 s grid: there the SUNDIALS
+#: replay of the first 56 s drifts 0.032 deg from the collocated angle, above
+#: REPLAY_TOLERANCE (0.030 deg); on 0.05 s it keeps the bound to 0.009 deg, and E_in moves
+#: by 6e-4 (README).
+POINT_TO_POINT_DT = 0.05
+#: Gains of the position PID searched by `retune_pid` under the point-to-point bound: k
+#: [1/rad] and Ti [s] around the study's (`study_gains`: k = 0.022 and 0.013 1/rad, Ti = 38
+#: and 22 s for the fixed and the variable motor), up to gains 45 times the study's.
+RETUNE_K = (0.01, 0.03, 0.1, 0.3, 1.0)
+RETUNE_TI = (5.0, 40.0, 400.0)
 #: Smallest motor swash fraction commanded (the schedule's floor, `MotorDisplacementSchedule`).
 MOTOR_MIN_FRACTION = 0.05
 #: Room left between a widened band edge and the trajectory it was widened to contain, as a
@@ -157,6 +197,130 @@ def angle_band(cycle: WorkCycle, grid: np.ndarray, tolerance: float,
                   contained, margin)
 
 
+def position_bound(task: PositionTask, t: np.ndarray | float,
+                   tolerance: float = DEFAULT_ANGLE_TOLERANCE,
+                   lag_time: float = MOVE_LAG_TIME, gear_ratio: float = 166.0
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper swing-angle bounds [rad] of the point-to-point `task` at the times
+    `t` [s]: during each dwell and at the end of each move the location +- `tolerance`
+    [rad]; during a move (start included, end excluded) no more than the angle the move
+    covers in `lag_time` [s] behind the desired angle (and never more than `tolerance`
+    back past the move's start), and never more than `tolerance` past its location (the
+    swing may lead the desired angle: `MOVE_LAG_TIME`). After the task, its last dwell."""
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        raise ArgumentError(f"position bound: the angle tolerance {tolerance!r} rad must be "
+                            f"positive")
+    if not (math.isfinite(lag_time) and lag_time > 0):
+        raise ArgumentError(f"position bound: the move lag time {lag_time!r} s must be "
+                            f"positive")
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    lower, upper = np.full(t.shape, np.nan), np.full(t.shape, np.nan)
+    phases = task.phases(gear_ratio)
+    for _, a, b, x0, x1, _ in phases:
+        if b <= a or x0 == x1:
+            continue
+        inside = (t >= a) & (t < b)
+        rate = (x1 - x0) / (b - a)
+        desired = x0 + rate * (t[inside] - a)
+        trail = desired - rate * lag_time
+        if x1 > x0:
+            lower[inside] = np.maximum(trail, x0 - tolerance)
+            upper[inside] = x1 + tolerance
+        else:
+            lower[inside] = x1 - tolerance
+            upper[inside] = np.minimum(trail, x0 + tolerance)
+    for _, a, b, x0, x1, _ in phases:
+        if x0 != x1:
+            continue
+        # Dwells are closed intervals: the end of the move before holds them to the location.
+        inside = (t >= a) & (t <= b)
+        lower[inside], upper[inside] = x1 - tolerance, x1 + tolerance
+    after = t > phases[-1][2]
+    lower[after], upper[after] = phases[-1][4] - tolerance, phases[-1][4] + tolerance
+    return lower, upper
+
+
+def task_of(control: str, position_task: str | PositionTask | None) -> PositionTask | None:
+    """The point-to-point task a case's bound follows, or None (velocity control, or the
+    moving target: a band widened around the PID)."""
+    if control != "position" or position_task is None or position_task == "moving_target":
+        return None
+    return position_task if isinstance(position_task, PositionTask) else \
+        position_task_named(position_task)
+
+
+def position_task_named(name: str) -> PositionTask:
+    """`position_task(name)`, with the bad name reported as the optimal cycle's."""
+    try:
+        return position_task(name)
+    except (ValueError, FileNotFoundError) as err:
+        raise ArgumentError(f"optimal cycle: position task {name!r}: {err}") from err
+
+
+def bound_excess_by_phase(task: PositionTask, trajectory: SimulationResult, horizon: float,
+                          tolerance: float = DEFAULT_ANGLE_TOLERANCE,
+                          lag_time: float = MOVE_LAG_TIME, gear_ratio: float = 166.0
+                          ) -> list[dict[str, Any]]:
+    """Per phase of `task` up to `horizon` [s]: how far [deg] and for how long [s] the
+    `trajectory`'s swing angle (at its own output times) lies outside `position_bound`."""
+    t = trajectory.t
+    keep = t <= horizon + 1e-9
+    t, angle = t[keep], np.asarray(trajectory["swing_angle.angle"])[keep]
+    lower, upper = position_bound(task, t, tolerance, lag_time, gear_ratio)
+    outside = np.maximum(np.maximum(lower - angle, angle - upper), 0.0)
+    step = np.diff(t, append=t[-1])
+    rows = []
+    for name, a, b, _, _, _ in task.phases(gear_ratio):
+        if a >= horizon or b <= a:
+            continue
+        inside = (t >= a) & (t <= min(b, horizon))
+        rows.append({"phase": name, "start_s": a, "end_s": min(b, horizon),
+                     "max_excess_deg": math.degrees(float(np.max(outside[inside]))),
+                     "time_outside_s": float(np.sum(step[inside & (outside > 0)]))})
+    return rows
+
+
+class RetunedPid(NamedTuple):
+    """`retune_pid`'s answer: the gains, the run, its largest excess over the bound [rad]
+    and every gain pair tried with its excess."""
+
+    gains: ControllerSettings
+    trajectory: SimulationResult
+    max_excess: float
+    tried: list[dict[str, float]]
+
+
+def retune_pid(motor: str, task: PositionTask, horizon: float, *,
+               params: SwingParameters | None = None,
+               tolerance: float = DEFAULT_ANGLE_TOLERANCE, lag_time: float = MOVE_LAG_TIME,
+               ks: Sequence[float] = RETUNE_K, tis: Sequence[float] = RETUNE_TI
+               ) -> RetunedPid:
+    """The position PID's k [1/rad] and Ti [s] on the grid `ks` x `tis` (the study's Td and
+    anti-windup otherwise) that leaves `position_bound` least over the first `horizon`
+    seconds (ties: the least E_in): the best PID for the bound, feasible when its excess
+    is 0."""
+    params = params or SwingParameters()
+    base = study_gains("position", motor)
+    best, tried = None, []
+    for k in ks:
+        for ti in tis:
+            gains = ControllerSettings(k=k, Ti=ti, Td=base.Td, Nd=base.Nd, Tt=base.Tt)
+            _, traj = run_case(SwingCase("position", motor, gains=gains, params=params,
+                                         position_task=task))
+            cut = traj.t <= horizon + 1e-9
+            lower, upper = position_bound(task, traj.t[cut], tolerance, lag_time,
+                                          params.gear_ratio)
+            angle = traj["swing_angle.angle"][cut]
+            excess = float(max(np.max(np.maximum(lower - angle, angle - upper)), 0.0))
+            e_in = float(np.interp(horizon, traj.t, traj["energy.pump_shaft"]))
+            tried.append({"k": k, "Ti_s": ti, "max_excess_deg": math.degrees(excess),
+                          "E_in_J": e_in})
+            if best is None or (excess, e_in) < (best[2], best[3]):
+                best = (gains, traj, excess, e_in)
+    assert best is not None
+    return RetunedPid(best[0], best[1], best[2], tried)
+
+
 class CycleBound(NamedTuple):
     """`solve_cycle`'s answer: the optimum; the PID + table simulation; the PID's controls
     held on the control grid and simulated on the open-loop circuit (`replay`), the
@@ -166,6 +330,17 @@ class CycleBound(NamedTuple):
     pid: SimulationResult
     pid_held: SimulationResult
     problem: OptimalControlProblem
+
+
+def bound_cycle(control: str, params: SwingParameters | None = None,
+                position_task: str | PositionTask = "point_to_point") -> WorkCycle:
+    """The work cycle `solve_cycle` follows when given no `cycle`: velocity control's
+    default cycle, position control's `position_task` (the moving target: `work_cycle()`)."""
+    task = task_of(control, position_task)
+    if task is not None:
+        return task.work_cycle((params or SwingParameters()).gear_ratio)
+    return case_cycle(SwingCase(control, cycle=work_cycle() if control == "position"
+                                else None, params=params or SwingParameters()))
 
 
 def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 0.1,
@@ -178,7 +353,9 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
                 continuation: Sequence[float] = (),
                 start: OptimalControlResult | None = None,
                 band_dt: float = BAND_GRID,
-                first_interval_splits: int = FIRST_INTERVAL_SPLITS) -> CycleBound:
+                first_interval_splits: int = FIRST_INTERVAL_SPLITS,
+                position_task: str | PositionTask = "point_to_point",
+                move_lag_time: float = MOVE_LAG_TIME) -> CycleBound:
     """The least-E_in trajectory of one case on a `dt` [s] grid over the cycle (or its first
     `t_end` seconds), started from the PID's controls held on the `band_dt` [s] grid
     (which `dt` must divide). Where the PID (or its held replay) leaves the tracking band,
@@ -187,8 +364,15 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
     (`FIRST_INTERVAL_SPLITS`). `continuation` lists
     make-up valve opening widths [Pa] solved first (e.g. `MAKEUP_CONTINUATION`); the
     result is always the circuit's own. `start` (an earlier optimum, e.g. on a coarser
-    grid) replaces the PID's held controls as the start point."""
-    cycle = cycle or work_cycle()
+    grid) replaces the PID's held controls as the start point.
+
+    Position control without a `cycle` follows `position_task`: a point-to-point task (the
+    default) within `position_bound` (`angle_tolerance`, `move_lag_time` [s]), not widened,
+    the solve started from the held PID whether or not it keeps the bound (on
+    `POINT_TO_POINT_DT` by the CLI's default); or
+    ``"moving_target"``, the band around `work_cycle()`'s target widened as above."""
+    task = None if cycle is not None else task_of(control, position_task)
+    cycle = cycle or bound_cycle(control, params, position_task)
     # The grid is checked before the PID run, so that a bad option costs nothing.
     horizon = cycle.duration if t_end is None else float(t_end)
     if not 0 < horizon <= cycle.duration:
@@ -210,7 +394,7 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
     grid = _graded_grid(horizon, n, dt, first_interval_splits)
     params = case.params
     setup = _setup(control, motor, cycle, params, horizon, dt, pid, band, angle_tolerance,
-                   margin, band_dt)
+                   margin, band_dt, task=task, move_lag_time=move_lag_time)
     problem = _least_input_energy(setup, grid, params, degree,
                                   setup.pid_held if start is None else start,
                                   solver_options, method)
@@ -253,9 +437,11 @@ class _Setup(NamedTuple):
 
 def _setup(control: str, motor: str, cycle: WorkCycle, params: SwingParameters,
            horizon: float, dt: float, pid: SimulationResult, band: float,
-           angle_tolerance: float, margin: float, band_dt: float) -> _Setup:
+           angle_tolerance: float, margin: float, band_dt: float,
+           task: PositionTask | None = None, move_lag_time: float = MOVE_LAG_TIME) -> _Setup:
     """The open-loop circuit, its controls, the PID's controls held on the `band_dt` grid
-    and replayed on it, and the tracking band widened to contain both PID trajectories.
+    and replayed on it, and the tracking band widened to contain both PID trajectories
+    (with a point-to-point `task`: its `position_bound`, not widened).
 
     The band is a function of time only (sampled every `band_dt` / `BAND_SAMPLING`
     seconds), not of the control grid `dt`: on every grid that refines the `band_dt` one
@@ -288,6 +474,12 @@ def _setup(control: str, motor: str, cycle: WorkCycle, params: SwingParameters,
         lower, upper = velocity_band(cycle, sampling, band, params.inertia, pid, pid_held,
                                      margin=margin * band)
         name = "inertia.w"
+    elif control == "position" and task is not None:
+        # The task's own tolerance: the PID is not made feasible (the summary reports
+        # where it leaves the bound).
+        lower, upper = position_bound(task, sampling, angle_tolerance, move_lag_time,
+                                      params.gear_ratio)
+        name = "swing_angle.angle"
     elif control == "position":
         lower, upper = angle_band(cycle, sampling, angle_tolerance, pid, pid_held,
                                   gear_ratio=params.gear_ratio,
@@ -452,10 +644,12 @@ def motor_schedule_by_phase(cycle: WorkCycle, opt: OptimalControlResult,
 
 
 def summarize(control: str, motor: str, opt: OptimalControlResult, pid: SimulationResult,
-              dt: float, degree: int, pid_held: SimulationResult | None = None
-              ) -> dict[str, Any]:
+              dt: float, degree: int, pid_held: SimulationResult | None = None,
+              pid_feasible: bool = True) -> dict[str, Any]:
     """Energies and tracking of the optimum beside the PID + table simulation (and the
-    PID's controls held on the grid, the start of the solve, when given)."""
+    PID's controls held on the grid, the start of the solve, when given). Where the PID
+    does not keep the bound (`pid_feasible` False: the point-to-point task) its E_in bounds
+    nothing: ``bound_holds`` is None, for `summarize_position_bound` to decide."""
     horizon = float(opt.t[-1])
     cut = pid.t <= horizon + 1e-9
 
@@ -478,7 +672,9 @@ def summarize(control: str, motor: str, opt: OptimalControlResult, pid: Simulati
     held = None if pid_held is None else _energies(pid_held.final)
     bound_holds = optimal["E_in_J"] <= pid_summary["E_in_J"] and (
         held is None or optimal["E_in_J"] <= held["E_in_J"])
-    if not bound_holds:
+    if not pid_feasible:
+        bound_holds = None
+    elif not bound_holds:
         # The PID trajectory is feasible for the same band: IPOPT stopped at a local
         # optimum (or the transcription differs from the simulation by more than the gap).
         warnings.warn(f"optimal cycle ({control}, {motor}): the optimum's E_in "
@@ -525,6 +721,101 @@ def summarize_replay(opt: OptimalControlResult, again: SimulationResult, lower: 
     return {"E_in_J": e_in,
             "E_in_relative_difference": e_in / opt.final("energy.pump_shaft") - 1,
             "max_band_excess": excess, "max_band_excess_time_s": float(again.t[k])}
+
+
+def summarize_position_bound(task: PositionTask, bound: CycleBound,
+                             replayed: SimulationResult, retuned: RetunedPid | None = None, *,
+                             tolerance: float = DEFAULT_ANGLE_TOLERANCE,
+                             lag_time: float = MOVE_LAG_TIME, task_name: str = "point_to_point",
+                             gear_ratio: float = 166.0) -> dict[str, Any]:
+    """The point-to-point bound and who keeps it: the tolerance and lag, the PID's excess
+    by phase (does it stay inside?), the SUNDIALS replay of the optimum's controls
+    (`replayed`) against `REPLAY_TOLERANCE`, the `retuned` PID when given, and the
+    comparison controller: the retuned PID where it keeps the bound, else the optimum's own
+    controls replayed open loop (the best feasible controller found). ``bound_holds``: the
+    optimum needs no more E_in than a comparison PID that keeps the bound, or (none does)
+    its replay keeps the bound to `REPLAY_TOLERANCE`."""
+    opt = bound.optimal
+    horizon = float(opt.t[-1])
+    allowed = REPLAY_TOLERANCE * tolerance
+
+    def rows(traj: SimulationResult) -> list[dict[str, Any]]:
+        return bound_excess_by_phase(task, traj, horizon, tolerance, lag_time, gear_ratio)
+
+    def worst(r: list[dict[str, Any]]) -> float:
+        return max((row["max_excess_deg"] for row in r), default=0.0)
+
+    pid_rows = rows(bound.pid)
+    replay_rows = rows(replayed)
+    e_replay = replayed.final("energy.pump_shaft")
+    replay_ok = math.radians(worst(replay_rows)) <= allowed
+    moves = [p for p in task.phases(gear_ratio) if p[3] != p[4]]
+    out: dict[str, Any] = {
+        "bound": {
+            "task": task_name, "angle_tolerance_deg": math.degrees(tolerance),
+            "move_lag_time_s": lag_time,
+            "move_lag_deg": {p[0]: math.degrees(abs(p[4] - p[3]) / (p[2] - p[1]) * lag_time)
+                             for p in moves},
+            "rule": "within the tolerance of the location during each dwell and at the end "
+                    "of each move; during a move at most the lag behind the desired angle "
+                    "and at most the tolerance past the location",
+            "widened_around_pid": False},
+        "pid_meets_bound": worst(pid_rows) == 0.0,
+        "pid_max_excess_deg": worst(pid_rows),
+        "pid_excess_by_phase": pid_rows,
+        "optimum_replay": {"E_in_J": e_replay, "max_excess_deg": worst(replay_rows),
+                           "allowed_excess_deg": math.degrees(allowed),
+                           "meets_bound": replay_ok, "excess_by_phase": replay_rows},
+    }
+    comparison = {"name": "the optimum's controls replayed open loop by SUNDIALS",
+                  "E_in_J": e_replay, "meets_bound": replay_ok}
+    bound_holds = replay_ok
+    if retuned is not None:
+        e_retuned = float(np.interp(horizon, retuned.trajectory.t,
+                                    retuned.trajectory["energy.pump_shaft"]))
+        retuned_ok = retuned.max_excess == 0.0
+        out["retuned_pid"] = {"k": retuned.gains.k, "Ti_s": retuned.gains.Ti,
+                              "Td_s": retuned.gains.Td, "meets_bound": retuned_ok,
+                              "max_excess_deg": math.degrees(retuned.max_excess),
+                              "E_in_J": e_retuned,
+                              "excess_by_phase": rows(retuned.trajectory),
+                              "tried": retuned.tried}
+        if retuned_ok:
+            comparison = {"name": f"the position PID retuned to k = {retuned.gains.k:g} 1/rad, "
+                                  f"Ti = {retuned.gains.Ti:g} s", "E_in_J": e_retuned,
+                          "meets_bound": True}
+            bound_holds = opt.final("energy.pump_shaft") <= e_retuned
+    out["comparison_controller"] = comparison
+    out["bound_holds"] = bound_holds
+    out["statement"] = _bound_statement(out)
+    return out
+
+
+def _bound_statement(s: dict[str, Any]) -> str:
+    """One sentence per finding of `summarize_position_bound`, for the summary."""
+    b = s["bound"]
+    text = [f"Bound: the swing angle within {b['angle_tolerance_deg']:g} deg of the location "
+            f"during each dwell and at the end of each move, and during a move at most "
+            f"{b['move_lag_time_s']:g} s of the move behind the desired angle."]
+    if s["pid_meets_bound"]:
+        text.append("The PID meets the bound.")
+    else:
+        out = [r for r in s["pid_excess_by_phase"] if r["max_excess_deg"] > 0]
+        text.append("The PID does not meet the bound: " + "; ".join(
+            f"{r['phase']} by up to {r['max_excess_deg']:.2f} deg for "
+            f"{r['time_outside_s']:.1f} s" for r in out) + ".")
+    if "retuned_pid" in s:
+        r = s["retuned_pid"]
+        text.append(f"The best retuned PID (k = {r['k']:g} 1/rad, Ti = {r['Ti_s']:g} s) "
+                    + ("meets it." if r["meets_bound"] else
+                       f"leaves it by up to {r['max_excess_deg']:.2f} deg."))
+    rep = s["optimum_replay"]
+    stays = "stays" if rep["meets_bound"] else "does not stay"
+    text.append(f"The SUNDIALS replay of the optimum {stays} within it to "
+                f"{rep['allowed_excess_deg']:.3f} deg (largest excess "
+                f"{rep['max_excess_deg']:.4f} deg).")
+    text.append(f"Comparison controller: {s['comparison_controller']['name']}.")
+    return " ".join(text)
 
 
 def summarize_mpc(mpc: CycleMpc) -> dict[str, Any]:
@@ -613,13 +904,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the case's controller: swing speed or swing angle")
     parser.add_argument("--motor", choices=["fixed", "variable"], default="fixed",
                         help="the case's motor: fixed or variable displacement")
-    parser.add_argument("--dt", type=number_type("--dt [s]", positive=True), default=0.1,
-                        help="control grid [s]")
+    parser.add_argument("--dt", type=number_type("--dt [s]", positive=True), default=None,
+                        help="control grid [s] (default 0.1; the point-to-point task "
+                             f"{POINT_TO_POINT_DT:g})")
     parser.add_argument("--degree", type=number_type("--degree", integer=True, positive=True),
                         default=3, help="Radau points per interval")
     parser.add_argument("--band-rpm", type=number_type("--band-rpm", positive=True),
                         default=DEFAULT_BAND / RPM,
                         help="half-width of the speed tracking band [rpm]")
+    parser.add_argument("--position-task", choices=["point_to_point", "moving_target"],
+                        default="point_to_point",
+                        help="position control's task: the point-to-point task within "
+                             "position_bound (default), or the moving target within a band "
+                             "widened around the PID")
+    parser.add_argument("--retune", action=argparse.BooleanOptionalAction, default=True,
+                        help="point-to-point task: also search the position PID's k and Ti "
+                             "for the one that keeps the bound best (retune_pid)")
     parser.add_argument("--t-end", type=number_type("--t-end [s]", positive=True),
                         default=None, help="optimize only the first T seconds of the cycle "
                                            "(default: the whole cycle)")
@@ -641,27 +941,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.dt is None:
+        args.dt = POINT_TO_POINT_DT if task_of(args.control, args.position_task) else 0.1
     try:
         with progress_settings(quiet=getattr(args, "quiet", False)), \
                 IpoptProgress(f"optimal cycle ({args.control}, {args.motor})") as progress:
             bound = solve_cycle(args.control, args.motor, dt=args.dt, degree=args.degree,
                                 band=args.band_rpm * RPM, t_end=args.t_end,
                                 continuation=MAKEUP_CONTINUATION if args.continuation else (),
-                                solver_options=progress.solver_options())
+                                solver_options=progress.solver_options(),
+                                position_task=args.position_task)
     except OptimalControlError as err:
         print(err)
         return 1
     opt, pid = bound.optimal, bound.pid
+    task = task_of(args.control, args.position_task)
     summary = summarize(args.control, args.motor, opt, pid, args.dt, args.degree,
-                        pid_held=bound.pid_held)
+                        pid_held=bound.pid_held, pid_feasible=task is None)
     if args.motor == "variable":
-        summary["motor_displacement_by_phase"] = motor_schedule_by_phase(work_cycle(), opt,
-                                                                         pid)
+        summary["motor_displacement_by_phase"] = motor_schedule_by_phase(
+            bound_cycle(args.control, position_task=args.position_task), opt, pid)
     band = bound.problem.constraints[0]
+    replayed = bound.problem.replay(opt.controls)
+    # The point-to-point replay is judged against the stated bound (the solve's is inside).
+    edges = band_on(band, opt.t) if task is None else position_bound(task, opt.t)
     summary["optimal"]["sundials_replay"] = summarize_replay(
-        opt, bound.problem.replay(opt.controls), *band_on(band, opt.t), band.name,
+        opt, replayed, *edges, band.name,
         tolerance=REPLAY_TOLERANCE * (args.band_rpm * RPM if args.control == "velocity"
                                       else DEFAULT_ANGLE_TOLERANCE))
+    if task is not None:
+        retuned = retune_pid(args.motor, task, float(opt.t[-1])) if args.retune else None
+        summary["position_bound"] = summarize_position_bound(task, bound, replayed, retuned,
+                                                             task_name=args.position_task)
+        summary["bound_holds"] = summary["position_bound"]["bound_holds"]
+        print(summary["position_bound"]["statement"])
     if args.mpc_horizon:
         mpc = run_mpc(args.control, args.motor, t_end=float(opt.t[-1]), dt=args.dt,
                       horizon=args.mpc_horizon, degree=args.degree, band=args.band_rpm * RPM,

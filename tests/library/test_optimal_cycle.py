@@ -11,17 +11,28 @@ import numpy as np
 import pytest
 
 from hydrocomp.cli import main
-from hydrocomp.library.excavator import ENERGY_TERMS, RPM, SwingParameters, work_cycle
+from hydrocomp.library.excavator import (
+    ENERGY_TERMS,
+    RPM,
+    SwingParameters,
+    position_task,
+    work_cycle,
+)
 from hydrocomp.library.optimal_cycle import (
     DEFAULT_ANGLE_TOLERANCE,
     DEFAULT_BAND,
     MAKEUP_CONTINUATION,
+    MOVE_LAG_TIME,
+    POINT_TO_POINT_DT,
     REPLAY_TOLERANCE,
     WIDENING_MARGIN,
     band_on,
+    position_bound,
+    retune_pid,
     run_mpc,
     solve_cycle,
     solve_windows,
+    summarize_position_bound,
     summarize_replay,
     velocity_band,
 )
@@ -159,9 +170,11 @@ def test_cli_writes_summary_and_trajectories(tmp_path):
 
 
 def test_cli_solves_through_the_continuation_on_request(tmp_path):
+    # On the moving target (the variant kept beside the point-to-point task), whose band is
+    # widened around the PID: the PID's E_in is a feasible value the optimum must not exceed.
     out = tmp_path / "continued"
     code = main(["optimal-cycle", "--control", "position", "--motor", "fixed", "--t-end", "2",
-                 "--continuation", "--out", str(out)])
+                 "--position-task", "moving_target", "--continuation", "--out", str(out)])
     summary = json.loads((out / "summary.json").read_text())
     assert code == 0 and summary["success"]
     assert len(summary["solver"]["continuation"]) == len(MAKEUP_CONTINUATION) + 1
@@ -175,7 +188,9 @@ def test_whole_cycle_bound_converges_below_the_pid(control, motor):
     # The whole cycle (README's table): IPOPT converges, the optimum needs less input energy
     # than the PID's held replay on the same band, SUNDIALS replaying its controls gives the
     # same E_in and stays in the band, and the energy accounts balance.
-    bound = solve_cycle(control, motor)
+    # Position control on the moving target: the band widened around the PID (the
+    # point-to-point task's bound is tested below).
+    bound = solve_cycle(control, motor, position_task="moving_target")
     opt = bound.optimal
     assert opt.success, opt.status
     assert opt.final("energy.pump_shaft") <= bound.pid_held.final("energy.pump_shaft")
@@ -241,3 +256,142 @@ def test_mpc_tracks_the_band_and_needs_at_least_the_bound(window):
     w = run.trajectory["inertia.w"]
     assert np.all(w[1:] >= lower[1:] - RPM) and np.all(w[1:] <= upper[1:] + RPM)
     assert np.all(mpc.controller.solve_times() > 0)
+
+
+# ---------------------------------------------------------------- point-to-point position
+#: The point-to-point task's first move and the start of its dwell: dig 0-24 s, loaded swing
+#: to pi/2 rad 24-32 s, dump 32-56 s (the task's data file; checked below from
+#: PositionTask.phases), the first 8 s of it.
+P2P_HORIZON = 40.0
+
+
+def expected_bound(t: float) -> tuple[float, float]:
+    """The bound at `t` [s] written from PositionTask.phases: the location +- 1 deg in a
+    dwell and at the end of a move; in a move from x0 to x1 (upwards on this task) the
+    desired angle less the angle the move covers in one second, not below x0 - 1 deg, up to
+    x1 + 1 deg."""
+    tol = math.radians(1.0)
+    for _name, a, b, x0, x1, _ in position_task().phases():
+        if x0 == x1 and a <= t <= b:
+            return x1 - tol, x1 + tol
+        if x0 != x1 and a <= t < b:
+            assert x1 > x0
+            desired = x0 + (x1 - x0) * (t - a) / (b - a)
+            lag = (x1 - x0) / (b - a) * 1.0
+            return max(desired - lag, x0 - tol), x1 + tol
+    raise AssertionError(t)
+
+
+def test_position_bound_edges_are_the_stated_tolerance_around_the_task():
+    task = position_task()
+    phases = task.phases()
+    assert [p[1:3] for p in phases[:3]] == [(0.0, 24.0), (24.0, 32.0), (32.0, 56.0)]
+    assert math.degrees(DEFAULT_ANGLE_TOLERANCE) == pytest.approx(1.0)
+    assert MOVE_LAG_TIME == 1.0
+    # Dwell starts, middles and ends, the move's start, middle and last instant before its
+    # end, and times in the return and the hold.
+    times = np.array([0.0, 12.0, 24.0, 24.05, 28.0, 31.99, 32.0, 44.0, 56.0, 60.0, 79.9, 80.0,
+                      120.0, 160.0])
+    lower, upper = position_bound(task, times)
+    for t, lo, up in zip(times, lower, upper):
+        want = expected_bound(float(t))
+        assert (lo, up) == pytest.approx(want, abs=1e-12), t
+    # In the middle of the loaded swing: the desired angle (pi/4 at 28 s) less one second
+    # of the move, 311.25 rpm at the motor over the 166:1 gear = 11.25 deg (the task's own
+    # numbers); above it the location plus 1 deg.
+    assert math.degrees(lower[4]) == pytest.approx(45.0 - 311.25 * 6 / 166, abs=1e-9)
+    assert math.degrees(upper[4]) == pytest.approx(91.0, abs=1e-9)
+    # At the end of the move, as in the dwell: 90 +- 1 deg.
+    assert np.degrees([lower[6], upper[6]]) == pytest.approx([89.0, 91.0], abs=1e-9)
+    with pytest.raises(ValueError, match="tolerance"):
+        position_bound(task, times, tolerance=0.0)
+
+
+@pytest.fixture(scope="module")
+def p2p():
+    """The point-to-point task's first move and part of the dump, position control, fixed
+    motor, on the CLI's grid for the task (POINT_TO_POINT_DT); about 80 s, so the tests
+    that use it are marked slow."""
+    return solve_cycle("position", "fixed", t_end=P2P_HORIZON, dt=POINT_TO_POINT_DT)
+
+
+@pytest.mark.slow
+def test_point_to_point_problem_uses_the_bound_not_widened(p2p):
+    opt, pid, pid_held, problem = p2p
+    assert opt.success
+    constraint = problem.constraints[0]
+    assert constraint.name == "swing_angle.angle"
+    # The solve's bound at times away from the 5 ms sampling's ramps at the move's ends:
+    # the stated bound, not widened around the PID.
+    times = np.array([1.0, 23.9, 24.5, 28.0, 31.9, 32.0, 36.0, 39.9])
+    lower, upper = band_on(constraint, times)
+    for t, lo, up in zip(times, lower, upper):
+        assert (lo, up) == pytest.approx(expected_bound(float(t)), abs=1e-9), t
+    # The optimum keeps it at every grid point (IPOPT's tolerance).
+    lo, up = band_on(constraint, opt.t)
+    angle = opt["swing_angle.angle"]
+    assert np.all(angle[1:] >= lo[1:] - 1e-6) and np.all(angle[1:] <= up[1:] + 1e-6)
+
+
+@pytest.mark.slow
+def test_point_to_point_optimum_replayed_by_sundials_keeps_the_bound(p2p):
+    opt, pid, pid_held, problem = p2p
+    again = problem.replay(opt.controls)
+    # Independently of the solve's table: the bound written from the task's phases.
+    want = np.array([expected_bound(float(t)) for t in again.t])
+    angle = again["swing_angle.angle"]
+    excess = float(np.max(np.maximum(want[1:, 0] - angle[1:], angle[1:] - want[1:, 1])))
+    assert excess <= REPLAY_TOLERANCE * DEFAULT_ANGLE_TOLERANCE
+    # At the end of the move and through the dump: at pi/2 within 1 deg (plus that).
+    dump = (again.t >= 32.0) & (again.t <= P2P_HORIZON)
+    assert np.max(np.abs(angle[dump] - math.pi / 2)) <= DEFAULT_ANGLE_TOLERANCE * (
+        1 + REPLAY_TOLERANCE)
+    assert again.final("energy.pump_shaft") == pytest.approx(opt.final("energy.pump_shaft"),
+                                                            rel=1e-3)
+
+
+@pytest.mark.slow
+def test_summary_says_where_the_pid_leaves_the_bound_and_names_the_comparison(p2p):
+    opt, pid, pid_held, problem = p2p
+    task = position_task()
+    again = problem.replay(opt.controls)
+    retuned = retune_pid("fixed", task, P2P_HORIZON, ks=(0.03, 1.0), tis=(40.0,))
+    summary = summarize_position_bound(task, p2p, again, retuned)
+    # The PID's own distance from the location at the end of the loaded swing (32 s),
+    # less the tolerance: how far it is outside the bound there, at least.
+    at_end = abs(float(np.interp(32.0, pid.t, pid["swing_angle.angle"])) - math.pi / 2)
+    rows = {r["phase"]: r for r in summary["pid_excess_by_phase"]}
+    assert list(rows) == ["dig", "loaded_swing", "dump"]
+    assert at_end > math.radians(1.0)
+    assert rows["loaded_swing"]["max_excess_deg"] >= math.degrees(at_end) - 1.0 - 1e-9
+    assert summary["pid_meets_bound"] is False
+    assert "The PID does not meet the bound: " in summary["statement"]
+    assert "loaded_swing by up to" in summary["statement"]
+    # Both gain pairs were tried; the retuned PID's excess is its own run's.
+    assert [(r["k"], r["Ti_s"]) for r in summary["retuned_pid"]["tried"]] == [(0.03, 40.0),
+                                                                             (1.0, 40.0)]
+    assert summary["retuned_pid"]["max_excess_deg"] == min(
+        r["max_excess_deg"] for r in summary["retuned_pid"]["tried"])
+    comparison = summary["comparison_controller"]["name"]
+    assert comparison in summary["statement"]
+    if summary["retuned_pid"]["meets_bound"]:
+        assert comparison.startswith("the position PID retuned")
+    else:
+        assert comparison == "the optimum's controls replayed open loop by SUNDIALS"
+    assert summary["optimum_replay"]["meets_bound"] and summary["bound_holds"]
+
+
+def test_cli_point_to_point_reports_the_bound(tmp_path):
+    # The first 2 s of the dig: the summary carries the bound and the PID's verdict.
+    out = tmp_path / "p2p"
+    code = main(["optimal-cycle", "--control", "position", "--motor", "fixed", "--t-end", "2",
+                 "--no-retune", "--out", str(out)])
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 0 and summary["success"]
+    bound = summary["position_bound"]
+    assert bound["bound"]["angle_tolerance_deg"] == pytest.approx(1.0)
+    assert bound["bound"]["widened_around_pid"] is False
+    assert bound["optimum_replay"]["meets_bound"]
+    assert bound["comparison_controller"]["name"] == (
+        "the optimum's controls replayed open loop by SUNDIALS")
+    assert isinstance(bound["pid_meets_bound"], bool)
