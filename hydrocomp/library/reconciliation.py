@@ -312,13 +312,23 @@ def _run(name: str, rows: list[dict[str, Any]], factors: Sequence[Unknown],
     return result.table
 
 
+#: A categorical factor's level is read from the low digits of its uniform sample,
+#: ``frac(LEVEL_DIGITS u)``: the leading binary digit of every dimension of a Sobol'
+#: sequence (scipy's samples for Saltelli's estimator) runs alike, so two-level factors read
+#: from it would take the same level in the estimator's A and B matrices and get an index of
+#: exactly 0 (tests/library/test_reconciliation.py shows it).
+LEVEL_DIGITS = 1024.0
+
+
 def _to_point(u: np.ndarray, factors: Sequence[Unknown]) -> dict[str, Any]:
-    """A point from uniform samples in [0, 1): a range scaled, a level chosen by its slot."""
+    """A point from uniform samples in [0, 1): a range scaled, a level chosen by the slot of
+    the sample's low digits (see `LEVEL_DIGITS`)."""
     point = {}
     for value, unknown in zip(u, factors):
         f = unknown.factor
         if f.levels is not None:
-            point[f.name] = f.levels[min(int(value * len(f.levels)), len(f.levels) - 1)]
+            slot = int((value * LEVEL_DIGITS) % 1.0 * len(f.levels))
+            point[f.name] = f.levels[min(slot, len(f.levels) - 1)]
         else:
             point[f.name] = float(f.low + value * (f.high - f.low))
     return point
@@ -425,15 +435,20 @@ def calibrate(start: Mapping[str, Any], executor: Executor | None = None,
                      executor, None)
         return [residuals(dict(table.loc[k, list(RESULTS)])) for k in table.index]
 
+    known: dict[bytes, np.ndarray] = {}
+
     def fun(z: np.ndarray) -> np.ndarray:
-        return batch([z])[0]
+        key = z.tobytes()
+        if key not in known:
+            known[key] = batch([z])[0]
+        return known[key]
 
     def jac(z: np.ndarray) -> np.ndarray:
         # Step inwards at an upper bound, so every reading stays inside the ranges.
         h = np.where(z + step <= 1.0, step, -step)
-        shifted = [z + h[k] * np.eye(z.size)[k] for k in range(z.size)]
-        rows = batch([z, *shifted])
-        return np.column_stack([(r - rows[0]) / h[k] for k, r in enumerate(rows[1:])])
+        base = fun(z)  # least_squares evaluates z before asking for its Jacobian
+        rows = batch([z + h[k] * np.eye(z.size)[k] for k in range(z.size)])
+        return np.column_stack([(r - base) / h[k] for k, r in enumerate(rows)])
 
     z0 = np.clip((np.array([float(start[u.factor.name]) for u in free]) - lo) / (hi - lo),
                  0.0, 1.0)
@@ -477,8 +492,10 @@ def plot_indices(sens: Sensitivity, path: Path) -> None:
     plt.close(fig)
 
 
-def markdown(factors: pd.DataFrame, sens: Sensitivity, reached: pd.DataFrame,
-             beside: pd.DataFrame, calibration: Calibration, n: int) -> str:
+def markdown(factors: pd.DataFrame, first: pd.DataFrame, total: pd.DataFrame,
+             readings: pd.DataFrame, beside: pd.DataFrame, calibration: Mapping[str, Any],
+             n: int) -> str:
+    """The study's report: method, factor table, indices, reach, calibrated tables."""
     def table(frame: pd.DataFrame, digits: int = 3) -> str:
         cols = list(frame.columns)
         lines = ["| " + " | ".join([frame.index.name or "", *map(str, cols)]) + " |",
@@ -489,66 +506,99 @@ def markdown(factors: pd.DataFrame, sens: Sensitivity, reached: pd.DataFrame,
             lines.append("| " + " | ".join([str(idx), *cells]) + " |")
         return "\n".join(lines)
 
-    unreached = [r["result"] for _, r in reached.iterrows() if not r["reached"]]
+    reached = reach(readings)
+    unreached = [f"{r['result']} ({r['thesis']:.4g} {r['unit']}; the readings span "
+                 f"{r['lowest']:.4g} to {r['highest']:.4g})"
+                 for _, r in reached.iterrows() if not r["reached"]]
     statement = ("Every figure of the thesis lies inside the range the sampled readings span."
                  if not unreached else
-                 "No sampled reading in range reaches the thesis's " + ", ".join(unreached)
-                 + ".")
+                 "No reading in the factors' ranges reaches the thesis's "
+                 + "; ".join(unreached) + ".")
     return "\n".join([
         "# Which readings reach Tables 10 and 11",
         "",
-        f"Written by `hydrocomp reconcile --n {n}` (do not edit by hand): {len(sens.points)} "
-        "readings of the reconstruction, each the four work-cycle cases simulated.",
+        f"Written by `hydrocomp reconcile --n {n}` (do not edit by hand). The work cycle, the "
+        "position task, the load and parts of the loss law are reconstructions "
+        "([the thesis study](thesis_study.md)). Each unknown below is a factor with a range "
+        "and the passage the range rests on, or the words *the library's assumption*. A "
+        f"reading is one point of the factors' space; each of the {len(readings)} readings "
+        "ran the four work-cycle cases and gave Table 11's four cumulative efficiencies and "
+        "Table 10's input-energy saving of the variable motor (velocity control). The "
+        "indices are Sobol's, by Saltelli's estimator (`scipy.stats.sobol_indices`) on "
+        f"n = {n} base samples, n (d + 2) readings; the calibration is bounded least squares "
+        "(`scipy.optimize.least_squares`) over the continuous factors against both tables "
+        "together, one percentage point of Table 11 weighted as 10 kJ of Table 10, started "
+        "from the best sampled reading.",
         "",
         "## Factors", "", table(factors.set_index("factor")), "",
         "## Total Sobol indices", "",
-        "Share of each figure's variance over the factor ranges that involves the factor "
-        "(Saltelli's estimator; with few samples an index can come out slightly negative "
-        "or above 1).", "", table(sens.total_order.rename_axis("factor"), 2), "",
-        "## First-order Sobol indices", "", table(sens.first_order.rename_axis("factor"), 2),
-        "", "## What the readings reach", "", table(reached.set_index("result")), "",
+        "The share of each figure's variance over the factor ranges that involves the factor. "
+        f"With n = {n} an index carries a sampling error of about 0.1 and can come out "
+        "slightly negative or above 1; what matters is which factors dominate.", "",
+        table(total.rename_axis("factor"), 2), "",
+        "## First-order Sobol indices", "", table(first.rename_axis("factor"), 2), "",
+        "## What the readings reach", "", table(reached.set_index("result")), "",
         statement, "",
         "## Calibrated reading", "",
-        f"Bounded least squares from the best sampled reading, {calibration.evaluations} "
-        f"readings ({calibration.message}); cost {calibration.cost:.3g}.", "",
-        table(pd.DataFrame([calibration.point]).T.rename(columns={0: "value"})
+        f"{calibration['evaluations']} readings ({calibration['message']}); half the sum of "
+        f"squared weighted residuals: {calibration['cost']:.3g}.", "",
+        table(pd.DataFrame([calibration["point"]]).T.rename(columns={0: "value"})
               .rename_axis("factor")), "",
         table(beside), "",
     ])
 
 
+def render(out: Path, n: int) -> str:
+    """The report of a finished run in `out` (its CSV and JSON files)."""
+    return markdown(pd.read_csv(out / "factors.csv"),
+                    pd.read_csv(out / "sobol_first_order.csv", index_col=0),
+                    pd.read_csv(out / "sobol_total_order.csv", index_col=0),
+                    pd.read_csv(out / "readings.csv"),
+                    pd.read_csv(out / "tables.csv", index_col=0),
+                    json.loads((out / "calibration.json").read_text()), n)
+
+
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if not args.render_only:
+        _compute(args, out)
+    text = render(out, args.n)
+    (out / "reconciliation.md").write_text(text)
+    if args.report:
+        Path(args.report).write_text(text)
+    print(text)
+    return 0
+
+
+def _compute(args: argparse.Namespace, out: Path) -> None:
     executor = make_executor(args.executor, args.workers)
     try:
-        factors = factor_table()
-        factors.to_csv(out / "factors.csv", index=False)
+        factor_table().to_csv(out / "factors.csv", index=False)
         sens = sensitivity(args.n, executor, out / "points", seed=args.seed)
         sens.first_order.to_csv(out / "sobol_first_order.csv")
         sens.total_order.to_csv(out / "sobol_total_order.csv")
         sens.points.to_csv(out / "readings.csv", index=False)
         plot_indices(sens, out / "sobol_total_order.png")
-        reached = reach(sens.points)
         cost = sens.points.apply(lambda row: float(np.sum(residuals(row) ** 2)), axis=1)
         best = sens.points.loc[int(np.argmin(cost.to_numpy()))]
-        start = {u.factor.name: best[u.factor.name] for u in FACTORS}
+        start = {u.factor.name: _plain(best[u.factor.name]) for u in FACTORS}
         calibration = calibrate(start, executor, max_nfev=args.max_nfev)
-        beside = tables_beside_thesis({"library default": evaluate_point(None, defaults()),
-                                       "calibrated": calibration.values})
+        beside = tables_beside_thesis({
+            "library default": evaluate_point(None, defaults()),
+            "best sampled": {r: float(best[r]) for r in RESULTS},
+            "calibrated": calibration.values})
         beside.to_csv(out / "tables.csv")
         (out / "calibration.json").write_text(json.dumps(
             {"point": calibration.point, "values": calibration.values,
              "cost": calibration.cost, "evaluations": calibration.evaluations,
              "message": calibration.message}, indent=2, default=float))
-        text = markdown(factors, sens, reached, beside, calibration, args.n)
-        (out / "reconciliation.md").write_text(text)
-        if args.report:
-            Path(args.report).write_text(text)
-        print(text)
     finally:
         executor.close()
-    return 0
+
+
+def _plain(value: Any) -> Any:
+    return value.item() if isinstance(value, np.generic) else value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -566,6 +616,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="output folder (factor table, indices, tables, report)")
     parser.add_argument("--report", default=None,
                         help="also write the Markdown report to this file")
+    parser.add_argument("--render-only", action="store_true",
+                        help="only write the report again from the files of a finished run "
+                             "in --out")
 
 
 __all__ = ["E_OUT_READINGS", "FACTORS", "POSITION_RUN", "RESULTS", "THESIS", "Calibration",

@@ -76,15 +76,34 @@ def test_a_slower_move_shortens_the_hold_and_keeps_the_run_160_s():
 
 
 def test_a_uniform_sample_maps_onto_ranges_and_levels():
-    point = _to_point(np.array([0.0, 0.5, 0.49, 0.5, 0.99, 0.25, 1.0, 0.6, 0.2, 0.0, 0.7]),
-                      FACTORS)
+    # Ranges scale the sample; a level is the slot of the sample's low digits frac(1024 u).
+    u = np.array([0.0, 0.5, 0.49, 0.5, 0.99, 0.25, 1.0, 0.7 / 1024, 0.2 / 1024, 0.0,
+                  0.9 / 1024])
+    point = _to_point(u, FACTORS)
     assert point["slow_speed_rpm"] == 300.0  # the low end of 300 .. 800 rpm
     assert point["fast_speed_rpm"] == 1750.0  # halfway in 1500 .. 2000 rpm
-    assert point["drag_cutoff"] == 1 / 140  # 0.6 lies in the second of two slots
-    assert point["e_out"] == "load_work"  # 0.7 lies in the third of three slots
+    assert point["loss_limit"] == pytest.approx(0.95)
+    assert point["drag_cutoff"] == 1 / 140  # 0.7 lies in the second of two slots
     assert point["position_task"] == "point_to_point"  # 0.2 in the first of two
     assert point["move_speed_rpm"] == 150.0
-    assert point["loss_limit"] == pytest.approx(0.95)
+    assert point["e_out"] == "load_work"  # 0.9 lies in the third of three slots
+
+
+def test_two_level_factors_get_their_indices_from_a_sobol_sample():
+    # y = B0 + 0.5 B2 + 0.1 x with B0, B2 two-level factors (0 or 1, each with probability
+    # 1/2) and x uniform on [0, 1): additive, so S_i = ST_i = V_i / V with V_B0 = 1/4,
+    # V_B2 = 1/16, V_x = 0.01/12. Read from the samples' leading digit instead, B0's
+    # indices came out as exactly 0 (every Sobol' dimension leads with the same digit).
+    factors = [Unknown(Factor(f"c{k}", levels=("a", "b")), "a", "a test factor")
+               for k in range(4)] + [Unknown(Factor("x", low=0.0, high=1.0), 0.5, "a test")]
+
+    def batch(rows):
+        return [{"y": (r["c0"] == "b") + 0.5 * (r["c2"] == "b") + 0.1 * r["x"]} for r in rows]
+
+    res, _ = sobol_sensitivity(batch, factors, 256, ["y"], seed=0)
+    v = np.array([1 / 4, 0.0, 1 / 16, 0.0, 0.01 / 12])
+    # Saltelli's estimator at n = 256: within a few hundredths (Monte Carlo, 1/sqrt(n)).
+    assert np.allclose(res.total_order, v / v.sum(), atol=0.05)
 
 
 def test_every_factor_has_a_basis_and_a_default_in_its_range():
