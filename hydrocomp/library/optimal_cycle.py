@@ -84,8 +84,8 @@ from .swing_study import THESIS_TABLE11, run_case
 DEFAULT_BAND = 30 * RPM
 #: Half-width of the swing-angle band around the held target [rad]; on the point-to-point
 #: task, how far from the location the swing may stand during a dwell and at the end of a
-#: move. The library's assumption: the thesis asks the load to be placed "accurately"
-#: (sec 5.5) and states no tolerance.
+#: move. The library's assumption, stated nowhere in the thesis, whose aim is
+#: "to accurately place the load at a specified location" (sec 5.5).
 DEFAULT_ANGLE_TOLERANCE = math.radians(1.0)
 #: How far the swing may trail the desired angle during a move of the point-to-point task,
 #: as the time [s] the move takes to cover that angle: one second of the move (at the
