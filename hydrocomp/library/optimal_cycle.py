@@ -941,8 +941,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    point_to_point = task_of(args.control, args.position_task) is not None
+    if point_to_point and args.mpc_horizon:
+        # run_mpc keeps the widened band of work_cycle(): not the point-to-point bound.
+        raise ArgumentError("optimal-cycle: --mpc-horizon runs on the moving target's band; "
+                            "with --control position pass --position-task moving_target")
     if args.dt is None:
-        args.dt = POINT_TO_POINT_DT if task_of(args.control, args.position_task) else 0.1
+        args.dt = POINT_TO_POINT_DT if point_to_point else 0.1
     try:
         with progress_settings(quiet=getattr(args, "quiet", False)), \
                 IpoptProgress(f"optimal cycle ({args.control}, {args.motor})") as progress:

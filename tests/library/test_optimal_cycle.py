@@ -395,3 +395,11 @@ def test_cli_point_to_point_reports_the_bound(tmp_path):
     assert bound["comparison_controller"]["name"] == (
         "the optimum's controls replayed open loop by SUNDIALS")
     assert isinstance(bound["pid_meets_bound"], bool)
+
+
+def test_cli_refuses_mpc_on_the_point_to_point_task(capsys):
+    # run_mpc keeps the moving target's widened band: on the point-to-point task it would
+    # control to another problem than the bound's, so it is refused before any solve.
+    code = main(["optimal-cycle", "--control", "position", "--mpc-horizon", "5", "--t-end", "1"])
+    assert code == 2
+    assert "--position-task moving_target" in capsys.readouterr().err
