@@ -19,6 +19,7 @@ import numpy as np
 from .component import Component
 from .errors import HydrocompError
 from .model import Model
+from .structure import incidence, unmatched
 
 
 class SteadyStateError(HydrocompError, ValueError):
@@ -156,6 +157,7 @@ def steady_state(system: Model | Component, *, inputs: Mapping[str, float] | Non
                                                   model.table_u, model.p),
                              ca.vertcat(t, x, z, u, table0, _column(p)))
     w0 = np.concatenate([x0[free_x], z0, u0[free_u]]) / nominal
+    _check_determined(model, residual, w, labels, free_x, free)
     jacobian = ca.Function("steady_state_jacobian", [w], [ca.jacobian(residual, w)])
     row = np.abs(np.array(jacobian(w0), dtype=float)).max(axis=1) if nominal.size else np.ones(0)
     row[~np.isfinite(row) | (row == 0)] = 1.0
@@ -206,6 +208,26 @@ def steady_state(system: Model | Component, *, inputs: Mapping[str, float] | Non
         dict(zip(model.algebraic_names, values[nfx:nfx + nz].tolist())),
         dict(zip(model.input_names, us.tolist())), dict(parameters or {}),
         float(np.abs(res).max(initial=0.0)), hold)
+
+
+def _check_determined(model: Model, residual: ca.SX, w: ca.SX, labels: list[str],
+                      free_x: list[int], free: list[str]) -> None:
+    """A SteadyStateError naming the unknowns no equation determines (a volume alone, whose
+    derivative vanishes at any pressure), before Newton's method meets a structurally
+    singular Jacobian (CasADi's rootfinder refuses it with a RuntimeError)."""
+    sparsity = ca.jacobian_sparsity(residual, w)
+    if w.numel() == 0 or ca.sprank(sparsity) == w.numel():
+        return
+    equations, unknowns = unmatched(incidence(sparsity), w.numel())
+    names = ([model.state_names[k] for k in free_x] + list(model.algebraic_names) + free)
+    loose = [names[j] for j in unknowns]
+    states = [n for n in loose if n in model.state_names]
+    hint = (f"; hold such states at their guess with hold={states!r}" if states else "")
+    raise SteadyStateError(
+        f"no unique steady state of {model.name!r}: no equation determines "
+        f"{', '.join(loose)} (structurally; the equations left over: "
+        f"{', '.join(labels[i] for i in equations)}){hint}",
+        {labels[i]: float("nan") for i in equations})
 
 
 def _column(values: np.ndarray) -> ca.DM:

@@ -14,6 +14,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import hydrocomp.components as lib
+from hydrocomp import System, steady_state
+from hydrocomp.steady_state import SteadyStateError
+
 from .circuits import CircuitSpec, Part
 from .differential import Tally, check
 
@@ -103,3 +107,20 @@ FINDINGS = {
 @pytest.mark.parametrize("finding", list(FINDINGS))
 def test_finding_now_agrees_with_the_naive_route(finding):
     check(FINDINGS[finding], np.random.default_rng(0), 2, Tally())
+
+
+# Found by the steady-state differential test (test_differential_analysis.py): a volume on
+# its own, whose derivative vanishes at any pressure. steady_state passed the structurally
+# singular system to CasADi's rootfinder, which refused it with a RuntimeError naming no
+# variable; it is now a SteadyStateError naming the state and the way to hold it.
+def test_steady_state_of_an_undetermined_state_names_it():
+    system = System("lone_volume")
+    system.add(lib.Volume("volume1"))
+    system.add(lib.Plug("plug"))
+    system.connect(system.volume1.port, system.plug.port)
+    with pytest.raises(SteadyStateError, match=r"no equation determines volume1\.p .*"
+                                               r"hold=\['volume1\.p'\]"):
+        steady_state(system)
+    # Held, the pressure stays at its guess: der(p) = 0 holds for any p.
+    held = steady_state(system, hold=["volume1.p"], guess={"volume1.p": 5e6})
+    assert held["volume1.p"] == 5e6
