@@ -109,8 +109,13 @@ def smooth_floor(x: Scalar, floor: float, width: float | None = None) -> Scalar:
 
 
 def smooth_clamp(x: Scalar, low: float, high: float, width: float) -> Scalar:
-    """`x`, smoothly kept inside [low, high]."""
-    return smooth_min(smooth_max(x, low, width), high, width)
+    """`x`, smoothly kept inside [low, high]: ``low + r(x - low) - r(x - high)`` with the
+    smooth ramp ``r(t) = smooth_max(t, 0, width)``. As r's slope lies in (0, 1), the result
+    is the integral of a slope in (0, 1) over an interval of length ``high - low`` and so
+    stays strictly inside (low, high), unlike a smooth maximum then a smooth minimum, which
+    undershoots `low` by about ``width^2 / (4 (high - low))``; within ``width / 2`` of the
+    hard clamp at the corners and closer away from them."""
+    return low + smooth_max(x - low, 0.0, width) - smooth_max(x - high, 0.0, width)
 
 
 class PartialTwoPorts(Component):

@@ -16,6 +16,7 @@ from hydrocomp.components.prime_movers import (
     ILLUSTRATIVE_FULL_LOAD_SPEED,
     ILLUSTRATIVE_FULL_LOAD_TORQUE,
 )
+from hydrocomp.errors import ParameterError
 
 RPM = math.pi / 30
 
@@ -150,8 +151,10 @@ def test_electric_motor_torque_limit():
           SpeedSource("load", speed=1000 * RPM))
     s.connect(s.motor.flange, s.load.flange)
     res = simulate(s, 0.5, dt=0.5)
-    # smooth_min(900, 400, 1) = 400 - (sqrt(500^2 + 1) - 500) / 2 = 400 - 0.0005.
-    assert res.final("motor.torque") == pytest.approx(400.0 - 0.0005, abs=1e-6)
+    # smooth_clamp(900, -400, 400, 1) = -400 + r(1300) - r(500), r(t) = (t + sqrt(t^2 + 1))/2:
+    # 400 + (sqrt(1300^2 + 1) - 1300) / 2 - (sqrt(500^2 + 1) - 500) / 2 = 399.99969.
+    expected = 400.0 + (math.sqrt(1300.0**2 + 1) - 1300) / 2 - (math.sqrt(500.0**2 + 1) - 500) / 2
+    assert res.final("motor.torque") == pytest.approx(expected, abs=1e-6)
 
 
 @pytest.mark.parametrize("factory, keywords, message", [
@@ -191,3 +194,9 @@ def test_engine_driving_the_thesis_pump_settles_on_its_droop_line():
                                                   rel=1e-7)
     assert res.final("engine.brake_power") == pytest.approx(res.final("pump.shaft_power"),
                                                             rel=1e-7)
+
+
+def test_a_zero_torque_limit_is_refused_naming_the_motor():
+    # A limit of 0 N m would clamp every command to nothing: the range is (0, inf).
+    with pytest.raises(ParameterError, match=r"'motor'.*'max_torque' = 0\.0 .*\(0, inf\]"):
+        ElectricMotor("motor", max_torque=0.0)

@@ -43,7 +43,12 @@ def test_smooth_helpers_bound_their_exact_counterparts():
     assert smooth_ramp(1e6, 1e-3) == pytest.approx(1e6)          # no overflow
     assert np.all(smooth_floor(X, 0.5) >= 0.5)
     clamped = smooth_clamp(X, 0.0, 1.0, W)
-    assert clamped.min() > -W and clamped.max() < 1.0
+    # Strictly inside the bounds (a smooth maximum then minimum undershot 0 by about
+    # W^2 / 4, which the monitors reported as a throttle below 0), and within W / 2 of the
+    # hard clamp.
+    assert clamped.min() > 0.0 and clamped.max() < 1.0
+    assert np.all(np.abs(clamped - np.clip(X, 0.0, 1.0)) <= W / 2 + 1e-12)
+    assert smooth_clamp(-3.0, 0.0, 1.0, 0.01) > 0.0
 
 
 def test_smooth_helpers_on_casadi_match_numpy_and_are_differentiable():
