@@ -2,6 +2,7 @@
 
 It uses none of the compiler's stages (no alias elimination, matching, index reduction,
 block-triangular order or symbolic solve): the flattened residuals ``F(t, x', x, z, u, p)``
+(with each time table as one more equation, its value against its closed form in t)
 and their total time derivative ``dF/dt`` (the derivative array of Campbell, 1993) are
 solved together by Gauss-Newton with minimum-norm steps for
 ``y = (x', z, x'', z')`` at given values of the differentiated variables x. Where the DAE
@@ -45,7 +46,10 @@ class NaiveRoute:
         self.flat = flat
         name = flat.name_of
         known = {v.sym.element_hash() for v in flat.inputs}
-        F = ca.vertcat(*[e.residual for e in flat.equations])
+        # A time table is one more equation, its value against its closed form in t (the
+        # compiled model takes the value as given, from `TimeTable.__call__`).
+        F = ca.vertcat(*[e.residual for e in flat.equations],
+                       *[v.sym - tb.expression(time) for v, tb in flat.tables])
         differentiated, derivs = [], []
         for v in flat.variables:
             d = derivative_symbol(v.sym)
@@ -188,7 +192,10 @@ class NaiveRoute:
         """No null direction of the derivative array's Jacobian may move x' or z (checked
         at the first point: the rank is structural away from singular points)."""
         _, sigma, vt = np.linalg.svd(J)
-        rank = int(np.sum(sigma > sigma[0] * 1e-10)) if sigma.size else 0
+        # Rank below the solver's own cut-off (lstsq, cond 1e-13) only where the gap is wide:
+        # two gears of ratios 63 and 72 in series leave a determined direction at 1e-10 of
+        # the largest singular value, the null directions sit at rounding (1e-16).
+        rank = int(np.sum(sigma > sigma[0] * 1e-12)) if sigma.size else 0
         null = vt[rank:]
         k = self.n_dx + self.n_z
         # x' and z, and the values of the differentiated variables not given, must be fixed.

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import casadi as ca
 
-from hydrocomp import Component, Flange, HydraulicPort, Parameter, der
+from hydrocomp import Component, Flange, HydraulicPort, Parameter, der, time
+from hydrocomp.components import IdealGear as LibraryGear
 
 
 class Inertia(Component):
@@ -111,3 +112,77 @@ class BlowUp(Component):
     def build(self) -> None:
         x = self.variable("x", start=1.0)
         self.equation(der(x) == x**2)
+
+
+# ---------------------------------------------------------------------------------------------
+# Parts for the differential suite (tests/kernel/circuits.py): library ports and conventions,
+# with what the library leaves out on purpose (time in an equation, a gear that reverses).
+
+
+class SineSpeed(Component):
+    """Prescribed motion ``flange.w = w0 + amplitude sin(omega t)``: on an inertia, index
+    reduction differentiates a constraint that contains time explicitly (the inertia's
+    torque is ``J amplitude omega cos(omega t)``)."""
+
+    w0 = Parameter(10.0, "rad/s", "mean speed")
+    amplitude = Parameter(5.0, "rad/s", "amplitude of the speed")
+    omega = Parameter(1000.0, "rad/s", "angular frequency of the motion")
+
+    def build(self) -> None:
+        self.flange = Flange()
+        self.equation(self.flange.w == self.w0 + self.amplitude * ca.sin(self.omega * time))
+
+
+class SinePressure(Component):
+    """``port.p = p0 + amplitude sin(omega t)``: on a node with a volume, a clamped storage
+    whose pressure derivative is ``amplitude omega cos(omega t)``."""
+
+    p0 = Parameter(10e6, "Pa", "mean pressure")
+    amplitude = Parameter(1e6, "Pa", "amplitude of the pressure")
+    omega = Parameter(1000.0, "rad/s", "angular frequency")
+
+    def build(self) -> None:
+        self.port = HydraulicPort()
+        self.equation(self.port.p == self.p0 + self.amplitude * ca.sin(self.omega * time))
+
+
+class SineFlow(Component):
+    """Delivers ``q0 + amplitude sin(omega t)`` [m^3/s] into its port."""
+
+    q0 = Parameter(1e-4, "m3/s", "mean flow")
+    amplitude = Parameter(1e-4, "m3/s", "amplitude of the flow")
+    omega = Parameter(1000.0, "rad/s", "angular frequency")
+
+    def build(self) -> None:
+        self.port = HydraulicPort()
+        self.equation(self.port.q == -(self.q0 + self.amplitude * ca.sin(self.omega * time)))
+
+
+class RampTorque(Component):
+    """A load torque ``tau0 + slope t`` (the library's TorqueSource convention: the flange
+    receives minus it)."""
+
+    tau0 = Parameter(0.0, "N.m", "torque at t = 0")
+    slope = Parameter(1e4, "N.m/s", "rate of rise")
+
+    def build(self) -> None:
+        self.flange = Flange()
+        self.equation(self.flange.tau == self.tau0 + self.slope * time)
+
+
+class SignedGear(LibraryGear):
+    """The library's IdealGear with a ratio of either sign (a negative one reverses)."""
+
+    ratio = Parameter(-1.0, "1", "speed ratio flange_a.w / flange_b.w")
+
+
+class ReversingGear(Component):
+    """A gear of ratio exactly -1 written as ``flange_a.w + flange_b.w = 0`` and
+    ``flange_a.tau = flange_b.tau`` (lossless: w_a tau_a + w_b tau_b = 0): alias elimination
+    substitutes one speed, and with it its derivative, as the negative of the other."""
+
+    def build(self) -> None:
+        self.flange_a = Flange()
+        self.flange_b = Flange()
+        self.equations(self.flange_a.w + self.flange_b.w == 0,
+                       self.flange_a.tau == self.flange_b.tau)

@@ -2,13 +2,21 @@
 (tests/kernel/circuits.py), each compiled (alias elimination, matching, index reduction,
 block-triangular order, symbolic linear blocks) and compared at random consistent states
 with the naive route of tests/kernel/naive.py (the flattened residuals and their time
-derivative solved numerically for x' and z), to 1e-8 relative scaled by the nominal values.
+derivative solved numerically for x' and z), to 1e-8 relative scaled by the nominal values:
+the state derivatives and every other variable (the DAE's algebraic variables, the ones
+solved explicitly, the aliases), at a random time where the equations contain one. The
+circuits include orifice junctions without volume (nonlinear algebraic loops), check valves
+within 0.01-1 MPa of zero pressure difference of either sign, parts and sensors wired b to a
+and gears of negative ratio (a ratio of exactly -1 makes negative aliases of speeds and
+their derivatives), sine, ramp and tabulated sources, and prescribed motions w = f(t) of
+inertias (index reduction of a constraint in time); the counts print with each family.
 
 The default run checks the same 2,000 circuits every time (four families of 500, drawn
 derandomized); ``-m slow`` checks 20,000 (four of 5,000, also derandomized, so that CI is
 reproducible; cases they found are kept in test_differential_findings.py). The default run
 also simulates 100 circuits (25 per family) over 1 ms by `simulate` and by SciPy's Radau on
-the naive route's derivatives. A failure is shrunk by hypothesis and printed as a runnable
+the naive route's derivatives, comparing the states and, at the simulated states, every
+other variable. A failure is shrunk by hypothesis and printed as a runnable
 program. The counts and the distribution of sizes and features print at the end of each
 test (``-s`` or ``-rP``).
 """
@@ -63,9 +71,15 @@ def _run(family: str, examples: int, points: int, record_property, capsys,
     `horizon` [s] simulated by both routes from one random state."""
     tally = Tally(compared="states" if horizon is None else "trajectories")
 
+    # The simulated circuits work over the full pressure range: at a check valve's cracking
+    # pressure a volume relaxes within microseconds, which the reference (Radau on
+    # Gauss-Newton derivatives) follows only in thousands of steps; the point checks
+    # cover those states.
+    options = FAMILIES[family] if horizon is None else {**FAMILIES[family], "band": False}
+
     @settings(max_examples=examples, deadline=None, derandomize=derandomize, database=None,
               suppress_health_check=list(HealthCheck))
-    @given(spec=circuits(**FAMILIES[family]), seed=st.integers(0, 2**32 - 1))
+    @given(spec=circuits(**options), seed=st.integers(0, 2**32 - 1))
     def differential(spec, seed):
         if horizon is None:
             check(spec, np.random.default_rng(seed), points, tally)

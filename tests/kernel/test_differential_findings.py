@@ -1,7 +1,7 @@
 """Circuits on which the differential test (test_differential.py) found the compiled model
 and the naive route to disagree, kept as they were printed, as regression tests. The
-first two were defects of the compiler, the last two of the test harness (the naive route's
-accuracy, the compiled route's start values).
+first two were defects of the compiler, the others of the test harness (the naive route's
+accuracy, the compiled route's start values, the naive route's rank decision).
 
 The compiler's two came from the symbolic solve of the linear block of a merged node:
 CasADi's `solve` (QR without pivoting) kept about five digits of it. The block is now solved by
@@ -96,11 +96,28 @@ ORIFICE_JUNCTION_FED_BY_A_FLOW_SOURCE = CircuitSpec(
     inputs={})
 
 
+# Found by the default run once the generator drew gears wired backwards (rotational family):
+# an inertia behind two gears of ratios 72 and 63 in series on a fixed support, so that every
+# speed and torque is 0. The naive route's uniqueness check took a direction its derivative
+# array determines (singular value 1e-10 of the largest) for a null direction and refused
+# the circuit; its rank now follows the solver's own cut-off.
+GEARS_IN_SERIES_ON_A_FIXED_SUPPORT = CircuitSpec(
+    parts=[Part(cls="IdealGear", name="idealgear1", params={"ratio": 63.0}),
+           Part(cls="IdealGear", name="idealgear2", params={"ratio": 72.0}),
+           Part(cls="Inertia", name="inertia1", params={"J": 10.0}),
+           Part(cls="Fixed", name="fixed1", params={})],
+    connections=[["idealgear1.flange_a", "idealgear2.flange_b"],
+                 ["idealgear2.flange_a", "inertia1.flange_a"],
+                 ["idealgear1.flange_b", "fixed1.flange"]],
+    inputs={})
+
+
 FINDINGS = {
     "circulating pump behind a flow sensor": CIRCULATING_PUMP_BEHIND_A_SENSOR,
     "two nodes joined by a flow sensor": TWO_NODES_JOINED_BY_A_FLOW_SENSOR,
     "geared inertias at a prescribed speed": GEARED_INERTIAS_AT_A_PRESCRIBED_SPEED,
     "orifice junction fed by a flow source": ORIFICE_JUNCTION_FED_BY_A_FLOW_SOURCE,
+    "gears in series on a fixed support": GEARS_IN_SERIES_ON_A_FIXED_SUPPORT,
 }
 
 
