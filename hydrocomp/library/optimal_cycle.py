@@ -104,7 +104,10 @@ MOVE_LAG_TIME = 1.0
 #: near zero pressure, where the circuit is sharp on the 0.1 s grid: there the SUNDIALS
 #: replay of the first 56 s drifts 0.032 deg from the collocated angle, above
 #: REPLAY_TOLERANCE (0.030 deg); on 0.05 s it keeps the bound to 0.009 deg, and E_in moves
-#: by 6e-4 (README).
+#: by 6e-4. Not enough on the whole cycle: in the return's coast-down (pump near zero, line
+#: near zero pressure) the collocated swing brakes more than the circuit, and the replay
+#: leaves the bound by 0.94 deg after it on 0.05 s, 0.078 deg on 0.025 s (the optimal-control
+#: guide); the CLI warns and exits 1 there.
 POINT_TO_POINT_DT = 0.05
 #: Gains of the position PID searched by `retune_pid` under the point-to-point bound: k
 #: [1/rad] and Ti [s] around the study's (`study_gains`: k = 0.022 and 0.013 1/rad, Ti = 38
