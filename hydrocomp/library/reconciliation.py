@@ -312,23 +312,13 @@ def _run(name: str, rows: list[dict[str, Any]], factors: Sequence[Unknown],
     return result.table
 
 
-#: A categorical factor's level is read from the low digits of its uniform sample,
-#: ``frac(LEVEL_DIGITS u)``: the leading binary digit of every dimension of a Sobol'
-#: sequence (scipy's samples for Saltelli's estimator) runs alike, so two-level factors read
-#: from it would take the same level in the estimator's A and B matrices and get an index of
-#: exactly 0 (tests/library/test_reconciliation.py shows it).
-LEVEL_DIGITS = 1024.0
-
-
 def _to_point(u: np.ndarray, factors: Sequence[Unknown]) -> dict[str, Any]:
-    """A point from uniform samples in [0, 1): a range scaled, a level chosen by the slot of
-    the sample's low digits (see `LEVEL_DIGITS`)."""
+    """A point from uniform samples in [0, 1): a range scaled, a level chosen by its slot."""
     point = {}
     for value, unknown in zip(u, factors):
         f = unknown.factor
         if f.levels is not None:
-            slot = int((value * LEVEL_DIGITS) % 1.0 * len(f.levels))
-            point[f.name] = f.levels[min(slot, len(f.levels) - 1)]
+            point[f.name] = f.levels[min(int(value * len(f.levels)), len(f.levels) - 1)]
         else:
             point[f.name] = float(f.low + value * (f.high - f.low))
     return point
@@ -343,23 +333,52 @@ class Sensitivity:
     points: pd.DataFrame
 
 
+def saltelli_samples(factors: Sequence[Unknown], n: int, seed: int = 0
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Saltelli's two independent sample matrices A and B (d x n, uniform in [0, 1)): the
+    continuous factors' columns from one scrambled Sobol' sequence of 2 d dimensions (A the
+    first d, B the last d), as `scipy.stats.sobol_indices` draws them; the categorical
+    factors' columns drawn independently at random. A two-level factor is read from the
+    leading digit of its sample, and with a few dozen points two Sobol' dimensions can
+    share their leading digits point for point: A and B then take the same level everywhere
+    and the factor's indices come out as exactly 0 whatever it does (measured at n = 16 on
+    this study's 11 factors; tests/library/test_reconciliation.py)."""
+    from scipy.stats import qmc
+
+    d = len(factors)
+    rng = np.random.default_rng(seed)
+    base = qmc.Sobol(2 * d, scramble=True, seed=rng).random(n)
+    a, b = base[:, :d].T.copy(), base[:, d:].T.copy()
+    for i, u in enumerate(factors):
+        if u.factor.levels is not None:
+            a[i], b[i] = rng.random(n), rng.random(n)
+    return a, b
+
+
 def sobol_sensitivity(evaluate_batch: Any, factors: Sequence[Unknown], n: int,
                       results: Sequence[str], seed: int = 0) -> tuple[Any, list]:
-    """Saltelli's estimator (`scipy.stats.sobol_indices`) over `factors`, sampled uniformly
-    (a categorical factor by equal slots of [0, 1)). `evaluate_batch(points)` returns one
-    row of `results` per point. Returns scipy's result and the evaluated batches."""
-    from scipy.stats import sobol_indices, uniform
+    """Sobol indices by Saltelli's estimator (`scipy.stats.sobol_indices` on the
+    evaluations) over `factors`, sampled uniformly by `saltelli_samples` (a categorical
+    factor by equal slots of [0, 1)). `evaluate_batch(points)` returns one mapping of
+    `results` per point. Returns scipy's result and the evaluated batches (A, B, and the d
+    matrices AB_i, A with column i from B, as one batch)."""
+    from scipy.stats import sobol_indices
 
+    d = len(factors)
+    a, b = saltelli_samples(factors, n, seed)
+    ab = np.stack([np.where(np.arange(d)[:, None] == i, b, a) for i in range(d)])
     batches: list = []
 
-    def func(x: np.ndarray) -> np.ndarray:
+    def run(x: np.ndarray) -> np.ndarray:
         rows = [_to_point(x[:, k], factors) for k in range(x.shape[1])]
         values = evaluate_batch(rows)
         batches.append((rows, values))
         return np.array([[v[r] for v in values] for r in results])
 
-    res = sobol_indices(func=func, n=n, dists=[uniform(0, 1) for _ in factors],
-                        rng=np.random.default_rng(seed))
+    f_a, f_b = run(a), run(b)
+    f_ab = run(np.concatenate(list(ab), axis=1))  # (s, d n), A B_1 ... A B_d side by side
+    f_ab = np.stack([f_ab[:, i * n:(i + 1) * n] for i in range(d)])
+    res = sobol_indices(func={"f_A": f_a, "f_B": f_b, "f_AB": f_ab}, n=n)
     return res, batches
 
 
@@ -624,4 +643,4 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 __all__ = ["E_OUT_READINGS", "FACTORS", "POSITION_RUN", "RESULTS", "THESIS", "Calibration",
            "Sensitivity", "Unknown", "calibrate", "cycle_of", "defaults", "evaluate_point",
            "factor_table", "phased_cycle", "reach", "residuals", "sensitivity",
-           "sobol_sensitivity", "tables_beside_thesis", "task_of"]
+           "saltelli_samples", "sobol_sensitivity", "tables_beside_thesis", "task_of"]

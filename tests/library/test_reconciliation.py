@@ -24,6 +24,7 @@ from hydrocomp.library.reconciliation import (
     factor_table,
     phased_cycle,
     reach,
+    saltelli_samples,
     sobol_sensitivity,
     task_of,
 )
@@ -76,9 +77,7 @@ def test_a_slower_move_shortens_the_hold_and_keeps_the_run_160_s():
 
 
 def test_a_uniform_sample_maps_onto_ranges_and_levels():
-    # Ranges scale the sample; a level is the slot of the sample's low digits frac(1024 u).
-    u = np.array([0.0, 0.5, 0.49, 0.5, 0.99, 0.25, 1.0, 0.7 / 1024, 0.2 / 1024, 0.0,
-                  0.9 / 1024])
+    u = np.array([0.0, 0.5, 0.49, 0.5, 0.99, 0.25, 1.0, 0.7, 0.2, 0.0, 0.9])
     point = _to_point(u, FACTORS)
     assert point["slow_speed_rpm"] == 300.0  # the low end of 300 .. 800 rpm
     assert point["fast_speed_rpm"] == 1750.0  # halfway in 1500 .. 2000 rpm
@@ -92,17 +91,20 @@ def test_a_uniform_sample_maps_onto_ranges_and_levels():
 def test_two_level_factors_get_their_indices_from_a_sobol_sample():
     # y = B0 + 0.5 B2 + 0.1 x with B0, B2 two-level factors (0 or 1, each with probability
     # 1/2) and x uniform on [0, 1): additive, so S_i = ST_i = V_i / V with V_B0 = 1/4,
-    # V_B2 = 1/16, V_x = 0.01/12. Read from the samples' leading digit instead, B0's
-    # indices came out as exactly 0 (every Sobol' dimension leads with the same digit).
+    # V_B2 = 1/16, V_x = 0.01/12. Drawn from the Sobol' sequence like the continuous
+    # factors, a two-level factor can take the same level in A and B at every point and get
+    # an index of exactly 0 (the next test).
     factors = [Unknown(Factor(f"c{k}", levels=("a", "b")), "a", "a test factor")
                for k in range(4)] + [Unknown(Factor("x", low=0.0, high=1.0), 0.5, "a test")]
 
     def batch(rows):
         return [{"y": (r["c0"] == "b") + 0.5 * (r["c2"] == "b") + 0.1 * r["x"]} for r in rows]
 
-    res, _ = sobol_sensitivity(batch, factors, 256, ["y"], seed=0)
+    res, batches = sobol_sensitivity(batch, factors, 4096, ["y"], seed=0)
+    assert [len(rows) for rows, _ in batches] == [4096, 4096, 5 * 4096]
     v = np.array([1 / 4, 0.0, 1 / 16, 0.0, 0.01 / 12])
-    # Saltelli's estimator at n = 256: within a few hundredths (Monte Carlo, 1/sqrt(n)).
+    # The categorical columns are plain Monte Carlo: at n = 4096 the estimator is within
+    # 0.003-0.03 of the exact indices over seeds 0-5 (measured), so 0.05 is off its noise.
     assert np.allclose(res.total_order, v / v.sum(), atol=0.05)
 
 
@@ -137,6 +139,20 @@ def test_saltelli_estimator_recovers_the_ishigami_indices():
     assert np.allclose(res.total_order, [(v1 + v13) / v, v2 / v, v13 / v], atol=0.05)
     # A, B and the three AB matrices: n (d + 2) evaluations in three batches.
     assert [len(rows) for rows, _ in batches] == [2048, 2048, 3 * 2048]
+
+
+def test_categorical_columns_of_a_and_b_are_drawn_apart():
+    # This study's 11 factors at n = 16 and seed 0: from the Sobol' sequence, the drag
+    # cutoff's column (8th) led with the same binary digit in A and B at all 16 points, so
+    # its indices were exactly 0 although it moves Table 11 by 1.9 points. Its slots now
+    # differ at some points, and the continuous columns are the Sobol' sequence's.
+    from scipy.stats import qmc
+
+    a, b = saltelli_samples(FACTORS, 16, seed=0)
+    k = [u.factor.name for u in FACTORS].index("drag_cutoff")
+    assert 0 < np.mean((a[k] < 0.5) == (b[k] < 0.5)) < 1
+    base = qmc.Sobol(2 * len(FACTORS), scramble=True, seed=np.random.default_rng(0)).random(16)
+    assert np.array_equal(a[0], base[:, 0]) and np.array_equal(b[0], base[:, len(FACTORS)])
 
 
 def test_reach_says_which_thesis_figures_lie_inside_the_sampled_range():
