@@ -98,6 +98,11 @@ class Model:
         #: Variables eliminated as ``a = sign * b`` of a state or algebraic variable b:
         #: ``{a: (b, sign)}``; `initial` accepts them by name.
         self.aliases = dict(aliases or {})
+        #: Start values given on variables that are not states after index reduction, by
+        #: name, which the states' start values are made to reproduce
+        #: (`consistent_starts`); the states with a given start, held while doing so.
+        self.start_constraints: dict[str, float] = {}
+        self.start_held: list[str] = []
         self.t = time
         self.x = ca.vertcat(*x) if x else ca.SX(0, 1)
         self.z = ca.vertcat(*z) if z else ca.SX(0, 1)
@@ -171,13 +176,21 @@ class Model:
             values[idx] = decl.validate(value, f"parameter override {key!r}")
         return values
 
-    def initial_values(self, initial: dict[str, float] | None = None
-                       ) -> tuple[np.ndarray, np.ndarray]:
+    def initial_values(self, initial: dict[str, float] | None = None,
+                       p: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Start values of the states and guesses of the algebraic variables, with `initial`
         (by name) applied. A variable the connections made an alias of a state (``a = +-b``,
         see `aliases`) sets that state; two names of one variable with different values
-        raise ValueError, an unknown name KeyError."""
+        raise ValueError, an unknown name KeyError.
+
+        With parameters `p` other than the defaults, the start values given on variables
+        that are not states (`start_constraints`) are made to hold again at `p`, unless
+        `initial` sets a state: start values given by name replace the components'."""
         x0, z0 = self.x0.copy(), self.z0.copy()
+        names = {self.aliases.get(n, (n, 1.0))[0] for n in (initial or {})}
+        if (p is not None and self.start_constraints and not names & set(self.state_names)
+                and not np.array_equal(np.asarray(p, dtype=float).ravel(), self.p0)):
+            x0, z0 = self.consistent_starts(x0, z0, np.asarray(p, dtype=float).ravel())
         given: dict[str, tuple[str, float]] = {}  # variable -> (name given, value)
         for name, value in (initial or {}).items():
             key = name
@@ -198,6 +211,56 @@ class Model:
                 raise KeyError(f"initial: {key!r} is not a state or algebraic variable of "
                                f"{self.name!r}; states are {self.state_names}")
         return x0, z0
+
+    def consistent_starts(self, x0: np.ndarray, z0: np.ndarray, p: np.ndarray,
+                          held: list[str] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """`x0`, `z0` moved so that each variable of `start_constraints` (a start value
+        given on a variable index reduction did not keep as a state) has its value at
+        t = 0 with parameters `p`, by least squares from `x0` with the states in `held`
+        (default `start_held`) fixed; the algebraic variables join when the constrained
+        variables depend on them. Raises `StructuralError` when the values cannot all
+        hold."""
+        pending = self.start_constraints
+        if not pending:
+            return x0, z0
+        held = self.start_held if held is None else held
+        names = list(pending)
+        targets = np.array([pending[n] for n in names])
+        exprs = ca.vertcat(*[self.expression(n) for n in names])
+        with_z = self.nz > 0 and ca.depends_on(exprs, self.z)
+        rows = [exprs - ca.DM(targets)]
+        if with_z:
+            rows.append(self.alg)
+        rows += [self.x[self.state_names.index(n)] - float(x0[self.state_names.index(n)])
+                 for n in held]
+        tables = (ca.DM([float(tb(0.0)) for tb in self.tables]) if self.tables
+                  else ca.DM(0, 1))
+        r = ca.substitute(ca.vertcat(*rows), ca.vertcat(self.u, self.table_u, self.p, self.t),
+                          ca.vertcat(ca.DM(self.u0), tables, ca.DM(p), 0.0))
+        w = ca.vertcat(self.x, self.z) if with_z else self.x
+        names_w = self.state_names + (self.algebraic_names if with_z else [])
+        scale = np.array([self.info(n).nominal or 1.0 for n in names_w])
+        f = ca.Function("starts", [w], [r, ca.jacobian(r, w)])
+        value = np.concatenate([x0, z0]) if with_z else np.array(x0, dtype=float)
+        for _ in range(30):
+            res, jac = (np.array(v, dtype=float) for v in f(value))
+            step = np.linalg.lstsq(jac * scale, -res.ravel(), rcond=None)[0] * scale
+            value = value + step
+            if np.all(np.abs(step) <= 1e-13 * (np.abs(value) + scale)):
+                break
+        res = np.array(f(value)[0], dtype=float).ravel()
+        off = np.abs(res[:len(names)]) > 1e-9 * (np.abs(targets) + 1.0)
+        if not np.all(np.isfinite(res)) or np.any(off) or (
+                with_z and np.any(np.abs(res[len(names):len(names) + self.nz]) > 1e-6)):
+            text = ", ".join(f"{n} = {pending[n]!r}" for n in names)
+            raise StructuralError(
+                f"the start values {text} cannot hold together with the starts of "
+                f"{held or 'no state'} in {self.name!r}: index reduction computes them from "
+                f"the states {self.state_names}; give consistent start values, or "
+                f"`initial=` on the states")
+        x = value[:self.nx].copy()
+        z = value[self.nx:].copy() if with_z else np.array(z0, dtype=float).copy()
+        return x, z
 
     # -------------------------------------------------------------------- expressions
     def expression(self, name: str) -> ca.SX:
@@ -332,6 +395,8 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
         used_ders = {keys[c]: der_of[keys[c]] for c in used_cols}
     differential = set(used_ders)
     differentiated = {name_of(by_hash[h].sym) for h in differential if h in by_hash}
+    given_starts = {name_of(by_hash[h].sym): float(by_hash[h].start) for h in differential
+                    if h in by_hash and by_hash[h].start != 0}
 
     # ---------------------------------------------------------------- alias elimination
     rep_of: dict[int, tuple[int, float]] = {}  # hash -> (representative hash, sign)
@@ -583,7 +648,7 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
                                       1.0, d.min, d.max, d.min_inclusive, d.max_inclusive,
                                       display_unit=d.display_unit)
         decls[pv.path] = d
-    return Model(
+    model = Model(
         system.name or type(system).__name__,
         x=state_syms, z=z_syms, u=[v.sym for v in flat.inputs],
         p=[pv.sym for pv in flat.parameters], ode=ode, alg=alg, observed=observed,
@@ -592,6 +657,27 @@ def compile(system: Component, *, eliminate_aliases: bool = True,
         tables=[(v.sym, tb) for v, tb in flat.tables], parameter_decls=decls, report=report,
         aliases=aliases,
     )
+    _dummy_starts(model, given_starts)
+    return model
+
+
+def _dummy_starts(model: Model, given: dict[str, float]) -> None:
+    """Keep the start values given on variables that index reduction did not keep as
+    states (an inertia behind a gear of ratio -1 whose other side became the state): the
+    states are moved, by least squares from their own starts with the states that have a
+    given start held, until every such variable has its start (`Model.start_constraints`);
+    starts that cannot all hold raise `StructuralError` naming them. Without this the
+    start of the eliminated side was dropped silently."""
+    pending = {n: v for n, v in given.items()
+               if n not in model.state_names
+               and not (n in model.aliases and model.aliases[n][0] in model.state_names)}
+    if not pending:
+        return
+    model.start_constraints = pending
+    model.start_held = [n for n in model.state_names if n in given]
+    model.x0, model.z0 = model.consistent_starts(model.x0, model.z0, model.p0)
+    for k, n in enumerate(model.state_names):
+        model._infos[n].start = float(model.x0[k])
 
 
 def _alias_starts(rep_of: dict[int, tuple[int, float]], by_hash: dict, name_of: Any,

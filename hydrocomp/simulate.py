@@ -674,7 +674,7 @@ def simulate(system: Model | Component, t_end: float | None = None, *,
     grid = np.unique(np.concatenate([user_grid, bps]))
 
     p = model.parameter_vector(parameters)
-    x0, z_guess = model.initial_values(dict(initial or {}))
+    x0, z_guess = model.initial_values(dict(initial or {}), p)
     if not np.all(np.isfinite(x0)):
         raise ValueError(f"initial state is not finite: {dict(zip(model.state_names, x0))}")
 
