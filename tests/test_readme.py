@@ -35,13 +35,18 @@ TEXT = "\n".join(path.read_text() for path in DOCUMENTS)
 PLACEHOLDERS = {"package.module:factory": "hydrocomp.library.excavator:swing_plant"}
 #: Commands that take more than a few seconds (the full studies): run under `slow`.
 LONG = {"demo", "displacement-table", "robust", "swing", "cross-check", "benchmarks/run.py",
-        "benchmarks/engine.py", "sweep"}
+        "benchmarks/engine.py", "sweep", "reconcile"}
 #: Commands too long for CI (the optimal-control benchmark solves a 20 s window by two
 #: transcriptions, several minutes each): run under `manual`.
 MANUAL = {"benchmarks/optimal_cycle.py"}
 #: Options added when a command is run here: the README names `--quick` for the benchmarks.
 QUICK = {"python benchmarks/run.py": " --quick", "python benchmarks/studies.py": " --quick",
-         "python benchmarks/engine.py --out docs/performance.md": " --quick"}
+         "python benchmarks/engine.py --out docs/performance.md": " --quick",
+         # The reconciliation's smallest design (2 (d + 2) readings) and two calibration
+         # steps: the command's whole path in about a minute.
+         "hydrocomp reconcile": " --n 2 --max-nfev 2 --executor serial --out out/reconcile",
+         "hydrocomp reconcile --n 32": " --n 2 --max-nfev 2 --executor serial "
+                                       "--out out/reconcile"}
 
 
 def fenced_blocks(text: str = TEXT) -> list[tuple[str, str]]:

@@ -552,8 +552,9 @@ def markdown(factors: pd.DataFrame, first: pd.DataFrame, total: pd.DataFrame,
         "## Factors", "", table(factors.set_index("factor")), "",
         "## Total Sobol indices", "",
         "The share of each figure's variance over the factor ranges that involves the factor. "
-        f"With n = {n} an index carries a sampling error of about 0.1 and can come out "
-        "slightly negative or above 1; what matters is which factors dominate.", "",
+        "Saltelli's estimator converges as 1 / sqrt(n): at this n the indices tell the "
+        "factors that dominate a figure from those that do not move it, and a value slightly "
+        "below 0 or above 1 is sampling error.", "",
         table(total.rename_axis("factor"), 2), "",
         "## First-order Sobol indices", "", table(first.rename_axis("factor"), 2), "",
         "## What the readings reach", "", table(reached.set_index("result")), "",

@@ -199,3 +199,35 @@ def test_the_reconcile_command_writes_its_tables_and_report(tmp_path):
     tables = pd.read_csv(out / "tables.csv", index_col=0)
     assert list(tables.index) == list(RESULTS)
     assert (out / "sobol_total_order.png").stat().st_size > 10_000
+
+
+def _page_table(text: str, header: str) -> pd.DataFrame:
+    """The Markdown table of the page whose header row starts with `header`, as strings."""
+    lines = text.split("\n" + header, 1)[1].splitlines()
+    rows = [header + lines[0]]
+    for line in lines[2:]:
+        if not line.startswith("|"):
+            break
+        rows.append(line)
+    cells = [[c.strip() for c in r.strip().strip("|").split("|")] for r in rows]
+    return pd.DataFrame(cells[1:], columns=cells[0])
+
+
+def test_the_published_page_has_this_study_factors_and_its_default_figures():
+    # docs/explanation/reconciliation.md is written by `hydrocomp reconcile --report`; its
+    # factor table must be this module's, and its "library default" column the figures
+    # this code computes now (to the page's 3 significant digits).
+    from pathlib import Path
+
+    page = (Path(__file__).parents[2] / "docs" / "explanation" / "reconciliation.md").read_text()
+    factors = _page_table(page, "| factor | range |")
+    assert list(factors["factor"]) == [u.factor.name for u in FACTORS]
+    beside = _page_table(page, "| figure |")
+    assert list(beside["figure"]) == list(RESULTS)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        values = evaluate_point(None, defaults())
+    for _, row in beside.iterrows():
+        assert float(row["thesis"]) == pytest.approx(THESIS[row["figure"]], rel=5e-3)
+        assert float(row["library default"]) == pytest.approx(values[row["figure"]],
+                                                              rel=5e-3, abs=5e-3)
