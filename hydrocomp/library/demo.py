@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..studies.progress import progress_settings
+from . import loss_limit
 from .swing_study import (
     THESIS_FIGURES,
     THESIS_TABLE10_OUTPUT_DIFFERENCE,
@@ -99,6 +100,26 @@ def index_text(report: dict[str, Any]) -> str:
         "",
         "A negative saving means the variable motor took more input energy than the fixed one.",
         "",
+    ]
+    sweep = report.get("loss_limit")
+    if sweep:
+        cross = sweep["crossing"]
+        where = (f"changes sign at loss_limit = {cross:.3f}" if cross is not None
+                 else "keeps its sign over the sweep")
+        lines += [
+            "### Table 10 across the loss law's limit",
+            "",
+            "![Table 10 against loss_limit](loss_limit_sweep.png)",
+            "",
+            "The saving above, simulated again with the loss law's regularization limit",
+            "(`Regularization.loss_limit`, default 0.5, the edge of the range the thesis's",
+            "laws were fitted to) from 0.3 to 0.95: the whole cycle (circles), its slow",
+            "phases alone (squares), the thesis's Table 10 (dotted) and the default",
+            f"(dash-dotted). The saving {where}; beyond the limit the laws are the",
+            "library's continuation, not the thesis's (`loss_limit_sweep.md` has the table).",
+            "",
+        ]
+    lines += [
         "## Figures",
         "",
     ]
@@ -165,6 +186,7 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter()
     with progress_settings(quiet=args.quiet):
         report = run_all(args.out)
+        report["loss_limit"] = loss_limit.sweep(args.out)
     index = write_index(report, args.out)
     print(format_table(report))
     runs = [c for r in report["settings"].values()

@@ -1,7 +1,9 @@
 """Table 10 across the loss law's regularization limit: what the variable motor saves against
 the fixed one under velocity control, for `Regularization.loss_limit` from 0.3 to 0.95.
 
-    python examples/loss_limit_sweep.py [--out out/loss_limit_sweep] [--limits 0.3 0.5 ...]
+    python -m hydrocomp.library.loss_limit [--out out/loss_limit_sweep] [--limits 0.3 0.5 ...]
+
+`hydrocomp demo` runs it too and shows its figure in the demo's ``index.md``.
 
 `loss_limit` is the loss fraction up to which a machine follows its law where the efficiency
 divides (pump torque, motor flow); beyond it the loss grows linearly (docs/model.md §3, where
@@ -29,9 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from hydrocomp.components.efficiency import DEFAULT_REGULARIZATION
-from hydrocomp.library.excavator import SwingCase, SwingParameters, work_cycle
-from hydrocomp.library.swing_study import THESIS_TABLE10_SAVING, run_case
+from ..components.efficiency import DEFAULT_REGULARIZATION
+from .excavator import SwingCase, SwingParameters, work_cycle
+from .swing_study import THESIS_TABLE10_SAVING, run_case
 
 LIMITS = tuple(float(v) for v in np.round(np.arange(0.30, 0.951, 0.05), 2))
 
@@ -39,8 +41,8 @@ LIMITS = tuple(float(v) for v in np.round(np.arange(0.30, 0.951, 0.05), 2))
 def table3_dividing_losses() -> dict[str, Any]:
     """The loss fractions where an efficiency divides (pump torque 1 - eta_t, motor flow
     1 - eta_v) at Table 3's cells, by the raw law at the table's own motor fractions."""
-    from hydrocomp.design.lookup import TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES, DisplacementTable
-    from hydrocomp.design.transmission import SteadyTransmission
+    from ..design.lookup import TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES, DisplacementTable
+    from ..design.transmission import SteadyTransmission
 
     f = DisplacementTable.thesis().interpolant()
     ratios, torques = np.meshgrid(TABLE_3_SPEED_RATIOS, TABLE_3_TORQUES, indexing="ij")
@@ -141,25 +143,40 @@ def plot(rows: list[dict[str, Any]], evidence: dict[str, Any], path: Path) -> No
     plt.close(fig)
 
 
+def sweep(out: Path, limits: tuple[float, ...] = LIMITS) -> dict[str, Any]:
+    """Run the sweep over `limits` and write ``loss_limit_sweep.json``, ``.md`` and
+    ``.png`` to `out`; returns what the JSON holds (rows, both crossings, the evidence)."""
+    from ..studies.progress import Progress
+
+    evidence = table3_dividing_losses()
+    progress = Progress(len(limits), "loss-limit sweep: both velocity cases", unit="limit")
+    rows = []
+    for limit in sorted(limits):
+        rows.append(run_limit(limit))
+        progress.update()
+    progress.close()
+    out.mkdir(parents=True, exist_ok=True)
+    result = {"rows": rows, "crossing": crossing(rows),
+              "slow_phase_crossing": crossing(rows, "slow_phase_saving_J"),
+              "table3_evidence": evidence, "table": table(rows, evidence),
+              "completed": all(r["fixed_completed"] and r["variable_completed"]
+                               for r in rows)}
+    (out / "loss_limit_sweep.md").write_text(result["table"])
+    (out / "loss_limit_sweep.json").write_text(json.dumps(result, indent=2))
+    plot(rows, evidence, out / "loss_limit_sweep.png")
+    return result
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/loss_limit_sweep"))
     parser.add_argument("--limits", type=float, nargs="+", default=list(LIMITS),
                         help="loss_limit values, each in (0, 1) (default 0.30, 0.35, ..., 0.95)")
     args = parser.parse_args(argv)
-    evidence = table3_dividing_losses()
-    rows = [run_limit(c) for c in sorted(args.limits)]
-    args.out.mkdir(parents=True, exist_ok=True)
-    text = table(rows, evidence)
-    (args.out / "loss_limit_sweep.md").write_text(text)
-    (args.out / "loss_limit_sweep.json").write_text(json.dumps(
-        {"rows": rows, "crossing": crossing(rows),
-         "slow_phase_crossing": crossing(rows, "slow_phase_saving_J"),
-         "table3_evidence": evidence}, indent=2))
-    plot(rows, evidence, args.out / "loss_limit_sweep.png")
-    print(text)
+    result = sweep(args.out, tuple(args.limits))
+    print(result["table"])
     print(f"wrote {args.out.resolve()}")
-    return 0 if all(r["fixed_completed"] and r["variable_completed"] for r in rows) else 1
+    return 0 if result["completed"] else 1
 
 
 if __name__ == "__main__":

@@ -73,6 +73,14 @@ def test_table_10_beside_the_thesis(report):
     assert f"{row} {table_10_saving_kj():.1f} kJ |" in text
 
 
+def test_the_loss_limit_sweep_has_its_figure_and_the_crossing_in_its_caption(report):
+    text = demo.index_text({**report, "loss_limit": {"crossing": 0.7581}})
+    paragraphs = text.split("\n\n")
+    k = next(i for i, p in enumerate(paragraphs) if p.endswith("(loss_limit_sweep.png)"))
+    assert "changes sign at loss_limit = 0.758" in paragraphs[k + 1]
+    assert "keeps its sign" in demo.index_text({**report, "loss_limit": {"crossing": None}})
+
+
 def test_each_figure_of_the_demo_has_a_caption(report):
     text = demo.index_text(report)
     # the files run_all writes: one comparison per control mode, one plot per case folder
@@ -132,6 +140,6 @@ def test_the_demo_writes_an_index_whose_figures_exist(tmp_path, capsys):
     assert "index.md" in capsys.readouterr().out
     text = (tmp_path / "index.md").read_text()
     images = re.findall(r"^!\[[^\]]+\]\(([^)]+)\)$", text, flags=re.M)
-    assert len(images) == 6
+    assert len(images) == 7  # 2 comparisons, 4 cases, Table 10 across the loss limit
     for image in images:
         assert (tmp_path / image).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", image

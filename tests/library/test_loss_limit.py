@@ -1,9 +1,8 @@
 """The evidence behind `Regularization.loss_limit` (docs/model.md §3, where the law holds)
-and the sweep of Table 10 across it (examples/loss_limit_sweep.py)."""
+and the sweep of Table 10 across it (hydrocomp.library.loss_limit)."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
@@ -24,11 +23,9 @@ D = 140e-6 / (2 * math.pi)  # 140 cm^3/rev in m^3/rad, both machines (docs/model
 
 
 def _sweep_module():
-    spec = importlib.util.spec_from_file_location("loss_limit_sweep",
-                                                  ROOT / "examples" / "loss_limit_sweep.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from hydrocomp.library import loss_limit
+
+    return loss_limit
 
 
 def _raw_cell(speed_ratio: float, torque: float, x_m: float) -> tuple[float, float]:
@@ -100,3 +97,18 @@ def test_the_sweep_at_the_default_limit_is_the_pinned_table_10():
     assert row["saving_J"] == pytest.approx(fixed - variable, abs=1e-4 * fixed)
     # The slow phases are part of the cycle: their saving has the whole cycle's sign here.
     assert row["slow_phase_saving_J"] < 0 and row["saving_J"] < 0
+
+
+@pytest.mark.slow
+def test_the_crossing_the_readme_and_the_thesis_study_state_is_the_sweep(tmp_path):
+    # The sweep itself (both velocity cases at each limit of 0.30, 0.35, ..., 0.95) against
+    # the crossing the README and docs/explanation/thesis_study.md print, rounded as printed.
+    result = _sweep_module().sweep(tmp_path)
+    assert result["completed"]
+    printed = f"{result['crossing']:.3f}"
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    study = " ".join((ROOT / "docs" / "explanation" / "thesis_study.md").read_text().split())
+    assert f"changes sign at {printed}" in readme
+    assert f"changes sign at {printed}" in study
+    assert (tmp_path / "loss_limit_sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+

@@ -121,6 +121,13 @@ def test_the_readme_states_the_pinned_table_11():
     moving = (f"{_efficiency('position', 'fixed', 'moving_target')} / "
               f"{_efficiency('position', 'variable', 'moving_target')} %")
     assert moving in text, moving
+    # Table 10: E_in of the fixed minus the variable motor under velocity control.
+    saving = (SWING[("velocity", "fixed", "point_to_point")][0][0]
+              - SWING[("velocity", "variable", "point_to_point")][0][0]) / 1e3
+    assert saving < 0
+    phrase = (f"the variable motor takes {-saving:.1f} kJ more input than the fixed one, where "
+              f"the thesis saves {table_10_saving_kj():.1f} kJ")
+    assert phrase in text, phrase
 
 
 def test_the_thesis_study_page_states_the_pinned_tables_10_and_11():
