@@ -39,6 +39,19 @@ LONG = {"demo", "displacement-table", "robust", "swing", "cross-check", "benchma
 #: Commands too long for CI (the optimal-control benchmark solves a 20 s window by two
 #: transcriptions, several minutes each): run under `manual`.
 MANUAL = {"benchmarks/optimal_cycle.py"}
+
+
+def is_manual(words: list[str]) -> bool:
+    """Whether a command runs beyond CI's budget.
+
+    Besides MANUAL, a whole-cycle ``optimal-cycle`` (no ``--t-end``) solves the 160 s
+    cycle on a 0.05 s grid, 3204 intervals, several minutes per run (the guide's
+    measurements); its position variants also exit 1 by design, since the replay leaves
+    the position bound in the hold (docs/guide/optimal_control.md).
+    """
+    if any(w in MANUAL for w in words[:2]):
+        return True
+    return words[:2] == ["hydrocomp", "optimal-cycle"] and "--t-end" not in words
 #: Options added when a command is run here: the README names `--quick` for the benchmarks.
 QUICK = {"python benchmarks/run.py": " --quick", "python benchmarks/studies.py": " --quick",
          "python benchmarks/engine.py --out docs/performance.md": " --quick",
@@ -152,7 +165,7 @@ def _runnable() -> list:
                 "cross-check",):
             continue  # a mention; the full cross-check command is in a fenced block
         long = any(w in LONG for w in words[:2]) or words[0] == "python"
-        mark = (pytest.mark.manual if any(w in MANUAL for w in words[:2])
+        mark = (pytest.mark.manual if is_manual(words)
                 else pytest.mark.slow if long else None)
         params.append(pytest.param(command, marks=[mark] if mark else []))
     return params
