@@ -524,6 +524,19 @@ class _OneStep:
         return X, Z, stats, (Xdm, Zdm)
 
 
+def _signals_of(model: Model, inputs: Mapping[str, InputSpec] | None) -> list[_Signal]:
+    """The model's inputs (given, or held at their start values) and its tables, as
+    signals in the integrator's order."""
+    inputs = dict(inputs or {})
+    unknown = [k for k in inputs if k not in model.input_names]
+    if unknown:
+        raise KeyError(f"model {model.name!r} has no input(s) {unknown}; its inputs are "
+                       f"{model.input_names}")
+    signals = [_Signal(n, inputs.get(n, float(model.u0[k])))
+               for k, n in enumerate(model.input_names)]
+    return signals + [_Signal(f"table {k}", tb) for k, tb in enumerate(model.tables)]
+
+
 def _as_model(system: Model | Component) -> Model:
     if isinstance(system, Model):
         return system
@@ -652,14 +665,7 @@ def simulate(system: Model | Component, t_end: float | None = None, *,
         input_range=input_range)
     wall = _time.perf_counter()
     user_grid = _grid(t_end, t, dt, t_start)
-    inputs = dict(inputs or {})
-    unknown = [k for k in inputs if k not in model.input_names]
-    if unknown:
-        raise KeyError(f"model {model.name!r} has no input(s) {unknown}; its inputs are "
-                       f"{model.input_names}")
-    signals = [_Signal(n, inputs.get(n, float(model.u0[k])))
-               for k, n in enumerate(model.input_names)]
-    signals += [_Signal(f"table {k}", tb) for k, tb in enumerate(model.tables)]
+    signals = _signals_of(model, inputs)
     bps = [s.breakpoints() for s in signals]
     bps = np.concatenate(bps) if bps else np.zeros(0)
     bps = np.unique(bps[(bps > user_grid[0]) & (bps < user_grid[-1])])
@@ -933,6 +939,73 @@ def _march(sim: _Simulator, xs0: np.ndarray, z0: np.ndarray, p: np.ndarray,
         Z.append(zs * sim.z_nominal)
     # Every interval succeeded: restarting at each grid point was what the solver needed.
     return _columns(X, model.nx), _columns(Z, model.nz), None, stats
+
+
+def integrate_intervals(model: Model, t: Sequence[float], states: np.ndarray, *,
+                        inputs: Mapping[str, InputSpec] | None = None,
+                        parameters: Mapping[str, float] | None = None,
+                        algebraic: np.ndarray | None = None, rtol: float = 1e-8,
+                        atol: float = 1e-8) -> np.ndarray:
+    """Each interval of the grid `t` [s] integrated on its own, started from the given
+    state: column k of the answer is the state at ``t[k + 1]`` reached from ``states[:, k]``
+    at ``t[k]`` (states in `model.state_names` order, one column per interval or per grid
+    point; a last column is ignored). A transcription's local error is the difference
+    between these ends and its own states at ``t[k + 1]`` (mesh refinement). All intervals
+    run in one mapped call of the one-interval integrator; an interval with an input
+    breakpoint inside it is simulated on its own. `algebraic` gives start guesses of the
+    algebraic variables per interval (DAEs; IDAS makes them consistent).
+
+    Raises:
+        ValueError: the grid is not increasing or `states` does not fit it.
+        SimulationError: an interval failed; no partial answer, since each column stands
+            alone (the message names the interval).
+    """
+    grid = np.asarray(t, dtype=float).ravel()
+    n = grid.size - 1
+    if n < 1 or not np.all(np.diff(grid) > 0):
+        raise ValueError(f"integrate_intervals: the grid must increase, with at least two "
+                         f"points; got {grid.size} points")
+    X0 = np.asarray(states, dtype=float)
+    if X0.ndim != 2 or X0.shape[0] != model.nx or X0.shape[1] not in (n, n + 1):
+        raise ValueError(f"integrate_intervals: states must be ({model.nx}, {n}) or "
+                         f"({model.nx}, {n + 1}) for model {model.name!r} on {n} intervals, "
+                         f"got {X0.shape}")
+    X0 = X0[:, :n]
+    signals = _signals_of(model, inputs)
+    p = model.parameter_vector(dict(parameters or {}))
+    Z0 = np.zeros((model.nz, n)) if algebraic is None else \
+        np.asarray(algebraic, dtype=float).reshape(model.nz, -1)[:, :n]
+    sim = _Simulator(model, grid, "cvodes" if model.is_ode else "idas", rtol, atol, None,
+                     False)
+    # A breakpoint strictly inside an interval makes its (c0, c1) piece inexact.
+    bps = np.unique(np.concatenate([s.breakpoints() for s in signals] + [np.zeros(0)]))
+    tol = 1e-12 * max(1.0, abs(grid[-1]))
+    k_in = np.searchsorted(grid, bps, side="right") - 1
+    inside = (bps > grid[0] + tol) & (bps < grid[-1] - tol)
+    inside &= np.abs(bps - grid[np.clip(k_in, 0, n)]) > tol
+    inside &= np.abs(bps - grid[np.clip(k_in + 1, 0, n)]) > tol
+    split = np.unique(k_in[inside])
+    U = sim.controls(signals)
+    P = np.vstack([np.tile(p.reshape(-1, 1), (1, n)), grid[:-1], np.diff(grid)])
+    try:
+        out = sim.step_integrator().map(n)(x0=X0 / sim.nominal[:, None],
+                                           z0=Z0 / sim.z_nominal[:, None], p=P, u=U[:, 1:])
+    except RuntimeError as exc:
+        raise SimulationError(f"integrate_intervals: model {model.name!r}: an interval "
+                              f"failed ({_last_line(exc)})", time=float(grid[0]), state={},
+                              result=None) from exc
+    ends = np.array(out["xf"], dtype=float).reshape(model.nx, n) * sim.nominal[:, None]
+    for k in split:
+        start = dict(zip(model.state_names, X0[:, k]))
+        piece = simulate(model, t=grid[k:k + 2], inputs=inputs, parameters=parameters,
+                         initial=start, rtol=rtol, atol=atol, solver=sim.solver)
+        ends[:, k] = [piece[name][-1] for name in model.state_names]
+    if not np.all(np.isfinite(ends)):
+        bad = int(np.argmax(~np.all(np.isfinite(ends), axis=0)))
+        raise SimulationError(f"integrate_intervals: model {model.name!r}: the state became "
+                              f"non-finite over [{grid[bad]:g}, {grid[bad + 1]:g}] s",
+                              time=float(grid[bad]), state={}, result=None)
+    return ends
 
 
 def _columns(vectors: list[np.ndarray], rows: int) -> np.ndarray:

@@ -36,6 +36,9 @@ solver serves a re-solve with other parameter values (`solve(parameters=...)`), 
 the receding horizon of `hydrocomp.mpc`). `replay` integrates given controls with SUNDIALS,
 independently of the transcription: the check that a transcribed optimum is what the model
 does with its controls, and the feasible start a bound is compared with.
+`OptimalControlProblem.local_errors` integrates each interval on its own from the optimum's
+state, which says where the grid is too coarse, and `refine_grid` cuts those intervals: a
+mesh refinement, solved again from the coarser optimum.
 
 Infeasibility and non-convergence raise `OptimalControlError`, which names the constraints
 violated and the times where they are violated, and carries the result at the best iterate:
@@ -47,8 +50,8 @@ The package, by what changes for different reasons: `terms` (the controls, objec
 and constraints a problem is stated in), `statement` (their validation and the scaled
 point expressions), `transcription` (collocation and single shooting into one NLP),
 `hessian` (the interval-assembled Hessian), `solve` (IPOPT, its phases, warm starts, the
-elastic re-solve and the result's account), `result` (the result, the error and `replay`)
-and `problem` (the public `OptimalControlProblem` and `optimal_control`).
+elastic re-solve and the result's account), `result` (the result, the error, `replay` and
+`refine_grid`) and `problem` (the public `OptimalControlProblem` and `optimal_control`).
 """
 
 from .hessian import COMPILE_FROM_INTERVALS
@@ -57,7 +60,14 @@ from .hessian import _compiled as _compiled
 from .hessian import _positive_definite as _positive_definite
 from .hessian import _ProjectedHessian as _ProjectedHessian
 from .problem import OptimalControlProblem, optimal_control
-from .result import OptimalControlError, OptimalControlResult, Violation, control_nodes, replay
+from .result import (
+    OptimalControlError,
+    OptimalControlResult,
+    Violation,
+    control_nodes,
+    refine_grid,
+    replay,
+)
 from .solve import DEFAULT_HESSIAN, HESSIANS, PHASE_TOL, WARM_START
 from .solve import _Tracker as _Tracker
 from .terms import (
@@ -78,5 +88,5 @@ __all__ = [
     "COMPILE_FROM_INTERVALS", "DEFAULT_HESSIAN", "HESSIANS", "PHASE_TOL", "WARM_START",
     "Bound", "Constraint", "Control", "Final", "Integral", "Objective", "OptimalControlError",
     "OptimalControlProblem", "OptimalControlResult", "Path", "PointConstraint", "Signal",
-    "Violation", "control_nodes", "optimal_control", "replay",
+    "Violation", "control_nodes", "optimal_control", "refine_grid", "replay",
 ]

@@ -13,9 +13,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..component import TimeTable
 from ..errors import HydrocompError
 from ..model import Model
-from ..simulate import SimulationResult, simulate
+from ..simulate import SimulationResult, integrate_intervals, simulate
 from .hessian import IntervalHessian
 from .result import OptimalControlError, OptimalControlResult, replay
 from .solve import IpoptSolver
@@ -172,6 +173,32 @@ class OptimalControlProblem(Transcription):
                       interpolation="linear" if self.linear_controls else "constant",
                       inputs=self.inputs, initial=initial, parameters=self.parameters,
                       rtol=rtol, atol=atol)
+
+    def local_errors(self, result: OptimalControlResult, *, rtol: float = 1e-10,
+                     atol: float = 1e-10) -> np.ndarray:
+        """The transcription's local error on each interval of this grid: each interval
+        integrated by SUNDIALS from `result`'s state at its start with `result`'s controls,
+        minus `result`'s state at its end, in units of each state's nominal value
+        (`model.state_names` order, one column per interval). Unlike a whole-horizon
+        `replay`, whose drift accumulates, it says where the grid is too coarse: the
+        indicator of `refine_grid`."""
+        if result.t.size != self.grid.size or not np.allclose(result.t, self.grid):
+            raise ValueError(f"local_errors: the result's grid ({result.t.size} points) is "
+                             f"not this problem's ({self.grid.size} points)")
+        names = self.model.state_names
+        X = np.vstack([np.asarray(result[n], dtype=float) for n in names])
+        inputs: dict[str, Signal] = dict(self.inputs)
+        for name, values in result.controls.items():
+            values = np.asarray(values, dtype=float).ravel()
+            inputs[name] = TimeTable(self.grid, values, "linear") if self.linear_controls \
+                else TimeTable(self.grid[:-1], values, "hold")
+        Z = np.vstack([np.asarray(result[n], dtype=float)
+                       for n in self.model.algebraic_names]) if self.model.nz else None
+        ends = integrate_intervals(self.model, self.grid, X, inputs=inputs,
+                                   parameters=self.parameters, algebraic=Z, rtol=rtol,
+                                   atol=atol)
+        nominal = np.array([self.model.info(n).nominal for n in names])
+        return (ends - X[:, 1:]) / nominal[:, None]
 
     def _simulate_guess(self) -> SimulationResult | None:
         inputs: dict[str, Signal] = {}

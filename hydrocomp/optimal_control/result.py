@@ -135,3 +135,26 @@ def replay(model: Model, t_grid: Sequence[float], controls: Mapping[str, np.ndar
     return simulate(model, t=out, inputs=tables, initial=initial, parameters=parameters,
                     rtol=rtol, atol=atol)
 
+
+
+def refine_grid(t_grid: Sequence[float], indicator: Sequence[float], threshold: float, *,
+                factor: int = 2) -> np.ndarray:
+    """The grid with each interval whose `indicator` (one value per interval, e.g. the
+    largest of `OptimalControlProblem.local_errors` over the states that matter) exceeds
+    `threshold` cut into `factor` equal parts; the other intervals and every point of
+    `t_grid` stay, so that a solution on the old grid is a start point on the new one.
+
+    Raises:
+        ValueError: the indicator does not fit the grid, or `factor` < 2.
+    """
+    grid = np.asarray(t_grid, dtype=float).ravel()
+    ind = np.asarray(indicator, dtype=float).ravel()
+    if ind.size != grid.size - 1:
+        raise ValueError(f"refine_grid: {grid.size - 1} intervals but {ind.size} indicator "
+                         f"values")
+    if int(factor) != factor or factor < 2:
+        raise ValueError(f"refine_grid: factor must be an integer >= 2, got {factor!r}")
+    split = np.flatnonzero(np.abs(ind) > threshold)
+    fractions = np.arange(1, int(factor)) / factor
+    new = (grid[split, None] + np.diff(grid)[split, None] * fractions[None, :]).ravel()
+    return np.union1d(grid, new)
