@@ -54,6 +54,7 @@ from ..optimal_control import (
     OptimalControlProblem,
     OptimalControlResult,
     control_nodes,
+    refine_grid,
     replay,
 )
 from ..optimal_control import Path as PathConstraint
@@ -148,6 +149,21 @@ REPLAY_TOLERANCE = 1.5 * WIDENING_MARGIN
 #: Band samples per `BAND_GRID` interval (every 5 ms), so that the band is exact at the
 #: points of grids 2, 4, 5, 10 and 20 times finer.
 BAND_SAMPLING = 20
+#: Mesh refinement of the point-to-point optimum (`refine_cycle`): the state whose local
+#: error (`OptimalControlProblem.local_errors`, in units of its nominal value, 100 rad/s)
+#: flags an interval. The bounded angle is the integral of the swing's speed, so an error
+#: in the speed that a coast-down carries on becomes angle drift, while the angle's own
+#: local error is a second-order term.
+REFINE_STATE = "inertia.w"
+#: The flag: a speed error of 1e-6 of nominal (1e-4 rad/s at the motor) carried through a
+#: 12 s coast-down (the return's, 70-82 s) moves the swing 1e-4 * 12 / 166 = 7.2e-6 rad
+#: (4.1e-4 deg), so the 0.030 deg of REPLAY_TOLERANCE holds about 70 such intervals.
+REFINE_THRESHOLD = 1.0e-6
+#: Each flagged interval is cut into this many parts (halving would need twice the rounds
+#: for the same local error: Radau's local error falls as h^(2d), d = 3 points).
+REFINE_FACTOR = 4
+#: Refinement rounds at most (each a solve from the previous optimum).
+REFINE_ROUNDS = 3
 
 
 def open_loop_model(motor: str, cycle: WorkCycle, params: SwingParameters | None = None
@@ -358,7 +374,8 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
                 band_dt: float = BAND_GRID,
                 first_interval_splits: int = FIRST_INTERVAL_SPLITS,
                 position_task: str | PositionTask = "point_to_point",
-                move_lag_time: float = MOVE_LAG_TIME) -> CycleBound:
+                move_lag_time: float = MOVE_LAG_TIME,
+                grid: np.ndarray | None = None) -> CycleBound:
     """The least-E_in trajectory of one case on a `dt` [s] grid over the cycle (or its first
     `t_end` seconds), started from the PID's controls held on the `band_dt` [s] grid
     (which `dt` must divide). Where the PID (or its held replay) leaves the tracking band,
@@ -367,7 +384,9 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
     (`FIRST_INTERVAL_SPLITS`). `continuation` lists
     make-up valve opening widths [Pa] solved first (e.g. `MAKEUP_CONTINUATION`); the
     result is always the circuit's own. `start` (an earlier optimum, e.g. on a coarser
-    grid) replaces the PID's held controls as the start point.
+    grid) replaces the PID's held controls as the start point. `grid` [s] replaces the
+    graded `dt` grid (a mesh refined by `refine_cycle`); it must start at 0, end at the
+    horizon and hold every point of the `dt` grid.
 
     Position control without a `cycle` follows `position_task`: a point-to-point task (the
     default) within `position_bound` (`angle_tolerance`, `move_lag_time` [s]), not widened,
@@ -394,7 +413,18 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
     case = SwingCase(control, motor, cycle=cycle, params=params or SwingParameters())
     if pid is None:
         _, pid = run_case(case)
-    grid = _graded_grid(horizon, n, dt, first_interval_splits)
+    if grid is None:
+        grid = _graded_grid(horizon, n, dt, first_interval_splits)
+    else:
+        grid = np.asarray(grid, dtype=float).ravel()
+        base = np.linspace(0.0, horizon, n + 1)
+        missing = base[np.min(np.abs(base[:, None] - grid[None, :]), axis=1)
+                       > 1e-9 * horizon]
+        if grid[0] != 0.0 or abs(grid[-1] - horizon) > 1e-9 * horizon or missing.size \
+                or not np.all(np.diff(grid) > 0):
+            raise ArgumentError(f"optimal cycle: the grid must increase from 0 to the "
+                                f"horizon {horizon:g} s through every point of the dt = "
+                                f"{dt:g} s grid ({missing.size} missing)")
     params = case.params
     setup = _setup(control, motor, cycle, params, horizon, dt, pid, band, angle_tolerance,
                    margin, band_dt, task=task, move_lag_time=move_lag_time)
@@ -407,6 +437,64 @@ def solve_cycle(control: str = "velocity", motor: str = "fixed", *, dt: float = 
     else:
         optimal = problem.solve()
     return CycleBound(optimal, pid, setup.pid_held, problem)
+
+
+class RefinedCycle(NamedTuple):
+    """`refine_cycle`'s answer: the optimum on the last grid, its SUNDIALS replay, and per
+    round (the first is the given optimum) the grid size, E_in, the replay's largest excess
+    over the bound [deg], the largest flagged local error and the intervals cut."""
+
+    bound: CycleBound
+    replayed: SimulationResult
+    rounds: list[dict[str, Any]]
+
+
+def refine_cycle(bound: CycleBound, task: PositionTask, *, rounds: int = REFINE_ROUNDS,
+                 threshold: float = REFINE_THRESHOLD, factor: int = REFINE_FACTOR,
+                 tolerance: float = DEFAULT_ANGLE_TOLERANCE,
+                 lag_time: float = MOVE_LAG_TIME, solver_options: dict[str, Any] | None = None,
+                 motor: str | None = None, replay_tolerance: float = REPLAY_TOLERANCE
+                 ) -> RefinedCycle:
+    """The point-to-point optimum refined until its SUNDIALS replay keeps `position_bound`
+    to `replay_tolerance` (a fraction of `tolerance`): while it does not, the intervals
+    whose local error in `REFINE_STATE` exceeds `threshold` are cut into `factor` parts
+    (`refine_grid`) and the problem is solved again from the previous optimum, at most
+    `rounds` times. Stops early
+    when the replay keeps the bound or no interval is flagged; the last optimum is returned
+    either way, with the account of each round."""
+    problem, opt = bound.problem, bound.optimal
+    if motor is None:
+        motor = "variable" if any(c.name == "motor.swash_fraction"
+                                  for c in problem.controls) else "fixed"
+    horizon = float(opt.t[-1])
+    allowed = math.degrees(replay_tolerance * tolerance)
+    index = problem.model.state_names.index(REFINE_STATE)
+    history: list[dict[str, Any]] = []
+    while True:
+        replayed = problem.replay(opt.controls)
+        excess = max((r["max_excess_deg"] for r in bound_excess_by_phase(
+            task, replayed, horizon, tolerance, lag_time)), default=0.0)
+        row: dict[str, Any] = {"intervals": int(opt.t.size - 1),
+                               "E_in_J": opt.final("energy.pump_shaft"),
+                               "replay_E_in_J": replayed.final("energy.pump_shaft"),
+                               "replay_max_excess_deg": excess,
+                               "iterations": opt.stats.get("iterations"),
+                               "success": opt.success}
+        history.append(row)
+        if excess <= allowed or len(history) > rounds:
+            break
+        errors = np.abs(problem.local_errors(opt)[index])
+        row["max_local_error"] = float(errors.max())
+        grid = refine_grid(opt.t, errors, threshold, factor=factor)
+        row["intervals_cut"] = int((grid.size - opt.t.size) // (factor - 1))
+        if grid.size == opt.t.size:
+            break
+        bound = solve_cycle("position", motor, dt=POINT_TO_POINT_DT, t_end=horizon,
+                            angle_tolerance=tolerance, move_lag_time=lag_time, pid=bound.pid,
+                            start=opt, grid=grid, solver_options=solver_options,
+                            position_task=task)
+        problem, opt = bound.problem, bound.optimal
+    return RefinedCycle(bound, replayed, history)
 
 
 def _least_input_energy(setup: _Setup, grid: np.ndarray, params: SwingParameters,
@@ -923,6 +1011,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--retune", action=argparse.BooleanOptionalAction, default=True,
                         help="point-to-point task: also search the position PID's k and Ti "
                              "for the one that keeps the bound best (retune_pid)")
+    parser.add_argument("--refine", action=argparse.BooleanOptionalAction, default=True,
+                        help="point-to-point task: where the SUNDIALS replay leaves the "
+                             "bound, cut the intervals of large local error and solve "
+                             f"again, up to {REFINE_ROUNDS} times (refine_cycle)")
     parser.add_argument("--t-end", type=number_type("--t-end [s]", positive=True),
                         default=None, help="optimize only the first T seconds of the cycle "
                                            "(default: the whole cycle)")
@@ -959,18 +1051,25 @@ def run(args: argparse.Namespace) -> int:
                                 continuation=MAKEUP_CONTINUATION if args.continuation else (),
                                 solver_options=progress.solver_options(),
                                 position_task=args.position_task)
+            task = task_of(args.control, args.position_task)
+            refined = None
+            if task is not None and args.refine and bound.optimal.success:
+                refined = refine_cycle(bound, task, motor=args.motor,
+                                       solver_options=progress.solver_options())
+                bound = refined.bound
     except OptimalControlError as err:
         print(err)
         return 1
     opt, pid = bound.optimal, bound.pid
-    task = task_of(args.control, args.position_task)
     summary = summarize(args.control, args.motor, opt, pid, args.dt, args.degree,
                         pid_held=bound.pid_held, pid_feasible=task is None)
     if args.motor == "variable":
         summary["motor_displacement_by_phase"] = motor_schedule_by_phase(
             bound_cycle(args.control, position_task=args.position_task), opt, pid)
     band = bound.problem.constraints[0]
-    replayed = bound.problem.replay(opt.controls)
+    replayed = bound.problem.replay(opt.controls) if refined is None else refined.replayed
+    if refined is not None:
+        summary["mesh_refinement"] = refined.rounds
     # The point-to-point replay is judged against the stated bound (the solve's is inside).
     edges = band_on(band, opt.t) if task is None else position_bound(task, opt.t)
     summary["optimal"]["sundials_replay"] = summarize_replay(

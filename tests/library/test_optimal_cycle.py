@@ -24,10 +24,14 @@ from hydrocomp.library.optimal_cycle import (
     MAKEUP_CONTINUATION,
     MOVE_LAG_TIME,
     POINT_TO_POINT_DT,
+    REFINE_FACTOR,
+    REFINE_STATE,
+    REFINE_THRESHOLD,
     REPLAY_TOLERANCE,
     WIDENING_MARGIN,
     band_on,
     position_bound,
+    refine_cycle,
     retune_pid,
     run_mpc,
     solve_cycle,
@@ -381,6 +385,44 @@ def test_summary_says_where_the_pid_leaves_the_bound_and_names_the_comparison(p2
     assert summary["optimum_replay"]["meets_bound"] and summary["bound_holds"]
 
 
+@pytest.mark.slow
+def test_refine_cycle_cuts_the_intervals_of_large_local_error_and_solves_again(p2p):
+    # One round forced (no excess allowed): the cut intervals are those whose local speed
+    # error exceeds the threshold, each in REFINE_FACTOR parts; the refined optimum is the
+    # same problem's on a finer grid, so E_in moves by the transcription's error only.
+    task = position_task()
+    errors = np.abs(p2p.problem.local_errors(p2p.optimal)[
+        p2p.problem.model.state_names.index(REFINE_STATE)])
+    flagged = int(np.sum(errors > REFINE_THRESHOLD))
+    assert flagged > 0
+    refined = refine_cycle(p2p, task, rounds=1, replay_tolerance=0.0)
+    first, second = refined.rounds
+    assert first["intervals_cut"] == flagged
+    assert first["max_local_error"] == pytest.approx(errors.max())
+    assert second["intervals"] == first["intervals"] + flagged * (REFINE_FACTOR - 1)
+    opt = refined.bound.optimal
+    assert opt.success and opt.t.size == second["intervals"] + 1
+    # Every point of the old grid is on the new one.
+    assert np.all(np.min(np.abs(p2p.optimal.t[:, None] - opt.t[None, :]), axis=1) < 1e-9)
+    assert second["E_in_J"] == pytest.approx(first["E_in_J"], rel=1e-3)
+    # The replay still keeps the bound (it did on the coarser grid).
+    assert second["replay_max_excess_deg"] <= math.degrees(
+        REPLAY_TOLERANCE * DEFAULT_ANGLE_TOLERANCE)
+    again = refined.bound.problem.local_errors(opt)[
+        refined.bound.problem.model.state_names.index(REFINE_STATE)]
+    assert np.max(np.abs(again)) < errors.max()
+
+
+def test_refine_cycle_stops_when_the_replay_keeps_the_bound():
+    # The first 2 s of the dig: the replay keeps the bound, so nothing is cut or solved.
+    bound = solve_cycle("position", "fixed", t_end=2.0, dt=POINT_TO_POINT_DT)
+    refined = refine_cycle(bound, position_task())
+    assert len(refined.rounds) == 1 and refined.bound is bound
+    assert refined.rounds[0]["replay_max_excess_deg"] <= math.degrees(
+        REPLAY_TOLERANCE * DEFAULT_ANGLE_TOLERANCE)
+    assert "intervals_cut" not in refined.rounds[0]
+
+
 def test_cli_point_to_point_reports_the_bound(tmp_path):
     # The first 2 s of the dig: the summary carries the bound and the PID's verdict.
     out = tmp_path / "p2p"
@@ -392,6 +434,9 @@ def test_cli_point_to_point_reports_the_bound(tmp_path):
     assert bound["bound"]["angle_tolerance_deg"] == pytest.approx(1.0)
     assert bound["bound"]["widened_around_pid"] is False
     assert bound["optimum_replay"]["meets_bound"]
+    # The replay keeps the bound at once: no mesh refinement round.
+    # 2 s on 0.05 s, the first interval graded into five (FIRST_INTERVAL_SPLITS = 4).
+    assert [r["intervals"] for r in summary["mesh_refinement"]] == [40 + 4]
     assert bound["comparison_controller"]["name"] == (
         "the optimum's controls replayed open loop by SUNDIALS")
     assert isinstance(bound["pid_meets_bound"], bool)
