@@ -14,6 +14,7 @@ from hydrocomp.components.efficiency import DEFAULT_REGULARIZATION
 from hydrocomp.design.lookup import DisplacementTable
 from hydrocomp.library import swing_study
 from hydrocomp.library.excavator import (
+    DEFAULT_GAINS,
     TABLE8,
     MotorDisplacementSchedule,
     SwingCase,
@@ -23,6 +24,7 @@ from hydrocomp.library.excavator import (
     swing_circuit,
     swing_plant,
     table8_gains,
+    work_cycle,
 )
 from hydrocomp.library.swing_study import THESIS_TABLE11, format_table, plot_case, run_case
 
@@ -353,3 +355,17 @@ def test_study_report_tables_10_and_11(results, tmp_path, monkeypatch):
     # Table 10 in kJ.
     assert (f"default          input saved {saving / 1e3:8.1f}, "
             f"output difference {output_difference / 1e3:8.1f}") in text[-3]
+
+
+def test_default_velocity_gains_hold_the_held_targets():
+    # The tuned PI of the co-simulation and benchmark checks on the held-targets cycle
+    # (200 rpm from 0 to 12 s, a ramp to 1800 rpm from 12 to 16 s, held to 28 s): its
+    # integral action removes the steady error of a held target, and the swash is not
+    # saturated there, so the speed sits on the target at the end of each hold.
+    cycle = work_cycle("held_targets")
+    case = SwingCase("velocity", "fixed", gains=DEFAULT_GAINS["velocity"], cycle=cycle)
+    res = simulate(swing_circuit(case), 28.0, dt=0.01, initial=initial_conditions())
+    for t_end, target_rpm in ((12.0, 200.0), (28.0, 1800.0)):
+        k = int(np.argmin(np.abs(res.t - t_end)))
+        assert res["inertia.w"][k] == pytest.approx(target_rpm * RPM, rel=1e-3), t_end
+        assert 0.0 < res["controller.y"][k] < 1.0
