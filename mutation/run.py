@@ -117,8 +117,9 @@ def run_package(name: str, spec: dict, sample: int, seed: int, equivalent: dict,
         every = mutants(modules)
         chosen = sorted(random.Random(f"{seed}:{name}").sample(range(len(every)),
                                                                min(sample, len(every))))
-        command = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
-                   "-p", "no:randomly", *spec["tests"]]
+        # Both cores: a survivor runs its package's whole test list, several minutes on one.
+        command = [sys.executable, "-m", "pytest", "-x", "-q", "-n", "2", "-p",
+                   "no:cacheprovider", "-p", "no:randomly", *spec["tests"]]
         os.environ["PYTHONPATH"] = str(copy)
         cwd = os.getcwd()
         os.chdir(copy)
