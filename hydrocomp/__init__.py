@@ -22,7 +22,7 @@ from .linearize import LinearModel, linearize
 from .model import Model, compile
 from .ports import Flange, HydraulicPort, Port, RealInput, RealOutput, TranslationalFlange
 from .schematic import diagram
-from .simulate import IntegrationFallbackWarning, SimulationResult, simulate
+from .simulate import IntegrationFallbackWarning, SimulationResult, integrate_intervals, simulate
 from .steady_state import SteadyState, SteadyStateError, steady_state
 
 __version__ = "0.1.0"
@@ -33,5 +33,5 @@ __all__ = [
     "ParameterError", "Port", "RealInput", "RealOutput", "SimulationError",
     "SimulationResult", "SteadyState", "SteadyStateError", "StructuralError", "System",
     "TimeTable", "TranslationalFlange", "compile", "der", "diagram", "flatten", "linearize",
-    "simulate", "simulate_with_events", "steady_state", "time",
+    "integrate_intervals", "simulate", "simulate_with_events", "steady_state", "time",
 ]
