@@ -45,9 +45,9 @@ def is_manual(words: list[str]) -> bool:
     """Whether a command runs beyond CI's budget.
 
     Besides MANUAL, a whole-cycle ``optimal-cycle`` (no ``--t-end``) solves the 160 s
-    cycle on a 0.05 s grid, 3204 intervals, several minutes per run (the guide's
-    measurements); its position variants also exit 1 by design, since the replay leaves
-    the position bound in the hold (docs/guide/optimal_control.md).
+    cycle on a 0.05 s grid, 3204 intervals, several minutes per run, and the position
+    variants refine that grid in up to three more solves, tens of minutes in all (the
+    measurements of docs/guide/optimal_control.md).
     """
     if any(w in MANUAL for w in words[:2]):
         return True

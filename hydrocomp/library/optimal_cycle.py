@@ -17,7 +17,9 @@ minimizing the pump shaft energy E_in (a quadrature state of the DAE), subject t
   desired angle and never past the location (`position_bound`). The bound is not widened:
   where the PID leaves it the summary says so, phase by phase (`bound_excess_by_phase`),
   and the optimum is compared with the best controller found that keeps the bound
-  (`comparison_controller`);
+  (`comparison_controller`). Where the SUNDIALS replay of the optimum leaves the bound,
+  `refine_cycle` cuts the intervals of large local error and solves again (mesh
+  refinement), so that the bound the optimum keeps is the circuit's, not the grid's;
 - **position control, moving target** (``position_task="moving_target"``, or a `cycle`):
   the swing angle within a tolerance of the target (held, or the desired speed integrated
   through the gear), widened like the speed band to contain the PID's trajectory.
@@ -107,8 +109,9 @@ MOVE_LAG_TIME = 1.0
 #: REPLAY_TOLERANCE (0.030 deg); on 0.05 s it keeps the bound to 0.009 deg, and E_in moves
 #: by 6e-4. Not enough on the whole cycle: in the return's coast-down (pump near zero, line
 #: near zero pressure) the collocated swing brakes more than the circuit, and the replay
-#: leaves the bound by 0.94 deg after it on 0.05 s, 0.078 deg on 0.025 s (the optimal-control
-#: guide); the CLI warns and exits 1 there.
+#: leaves the bound by 0.94 deg after it on 0.05 s, 0.078 deg on 0.025 s. `refine_cycle`
+#: cuts the intervals of large local error there instead: three rounds keep the fixed
+#: motor's bound to 0.0046 deg on 4464 intervals (the optimal-control guide).
 POINT_TO_POINT_DT = 0.05
 #: Gains of the position PID searched by `retune_pid` under the point-to-point bound: k
 #: [1/rad] and Ti [s] around the study's (`study_gains`: k = 0.022 and 0.013 1/rad, Ti = 38
