@@ -12,7 +12,7 @@ their derivatives), sine, ramp and tabulated sources, and prescribed motions w =
 inertias (index reduction of a constraint in time); the counts print with each family.
 
 The default run checks the same 2,000 circuits every time (four families of 500, drawn
-derandomized); ``-m slow`` checks 10,000 (four of 2,500, also derandomized, so that CI is
+derandomized); ``-m slow`` checks 4,000 (four of 1,000, also derandomized, so that CI is
 reproducible; cases they found are kept in test_differential_findings.py). The default run
 also simulates 100 circuits (25 per family) over 1 ms by `simulate` and by SciPy's Radau on
 the naive route's derivatives, comparing the states and, at the simulated states, every
@@ -114,8 +114,8 @@ def test_random_circuits_simulate_alike_by_both_routes(family, record_property, 
 
 #: Circuits per family in the slow run. Since the generator grew orifice junctions, DAEs and
 #: time sources, 5,000 per family took 280-1030 s each (CI on the 2-core machine, 2823 s in
-#: all): more than CI's budget leaves for the slow run; 2,500 take about half that.
-SLOW_FAMILY_EXAMPLES = 2500
+#: all), and 2,500 still left the slow run above CI's budget; 1,000 take a fifth of 5,000.
+SLOW_FAMILY_EXAMPLES = 1000
 #: The slow run's limit per family [s], about three times the longest family's time.
 SLOW_FAMILY_TIMEOUT = 1500
 
