@@ -800,14 +800,10 @@ def _held_steps(grid: np.ndarray, signals: list[_Signal]) -> np.ndarray:
     return np.flatnonzero(gap <= 1e-12 * max(1.0, abs(grid[-1]))) + 1
 
 
-def _multistep(model: Model, grid: np.ndarray, signals: list[_Signal], solver: str,
-               rtol: float, atol: float, max_step: float | None, jit: bool, x0: np.ndarray,
-               z0: np.ndarray, p: np.ndarray, fallback: str | None
-               ) -> tuple[np.ndarray, np.ndarray, dict[str, Any], tuple[float, str] | None,
-                          _Simulator, np.ndarray, tuple[ca.DM, ca.DM] | None]:
-    """CVODES or IDAS over the grid: one call, restarted at held input steps; on failure,
-    interval by interval up to the failure. Returns (X, Z, stats, failure, simulator, U,
-    (X, Z) as DMs where the integrator gave them in one piece)."""
+def _simulator(model: Model, grid: np.ndarray, solver: str, rtol: float, atol: float,
+               max_step: float | None, jit: bool) -> _Simulator:
+    """The model's simulator for this grid and these options, built once and kept with it
+    (at most nine)."""
     key = (grid.tobytes(), solver, rtol, atol, max_step, jit)
     cache = model.__dict__.setdefault("_simulators", {})
     sim = cache.get(key)
@@ -816,6 +812,18 @@ def _multistep(model: Model, grid: np.ndarray, signals: list[_Signal], solver: s
             cache.clear()
         sim = _Simulator(model, grid, solver, rtol, atol, max_step, jit)
         cache[key] = sim
+    return sim
+
+
+def _multistep(model: Model, grid: np.ndarray, signals: list[_Signal], solver: str,
+               rtol: float, atol: float, max_step: float | None, jit: bool, x0: np.ndarray,
+               z0: np.ndarray, p: np.ndarray, fallback: str | None
+               ) -> tuple[np.ndarray, np.ndarray, dict[str, Any], tuple[float, str] | None,
+                          _Simulator, np.ndarray, tuple[ca.DM, ca.DM] | None]:
+    """CVODES or IDAS over the grid: one call, restarted at held input steps; on failure,
+    interval by interval up to the failure. Returns (X, Z, stats, failure, simulator, U,
+    (X, Z) as DMs where the integrator gave them in one piece)."""
+    sim = _simulator(model, grid, solver, rtol, atol, max_step, jit)
     U = sim.controls(signals)
     xs0 = x0 / sim.nominal
     restart_at = _held_steps(grid, signals)
@@ -975,7 +983,7 @@ def integrate_intervals(model: Model, t: Sequence[float], states: np.ndarray, *,
     p = model.parameter_vector(dict(parameters or {}))
     Z0 = np.zeros((model.nz, n)) if algebraic is None else \
         np.asarray(algebraic, dtype=float).reshape(model.nz, -1)[:, :n]
-    sim = _Simulator(model, grid, "cvodes" if model.is_ode else "idas", rtol, atol, None,
+    sim = _simulator(model, grid, "cvodes" if model.is_ode else "idas", rtol, atol, None,
                      False)
     # A breakpoint strictly inside an interval makes its (c0, c1) piece inexact.
     bps = np.unique(np.concatenate([s.breakpoints() for s in signals] + [np.zeros(0)]))

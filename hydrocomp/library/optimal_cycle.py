@@ -463,8 +463,9 @@ def refine_cycle(bound: CycleBound, task: PositionTask, *, rounds: int = REFINE_
     whose local error in `REFINE_STATE` exceeds `threshold` are cut into `factor` parts
     (`refine_grid`) and the problem is solved again from the previous optimum, at most
     `rounds` times. Stops early
-    when the replay keeps the bound or no interval is flagged; the last optimum is returned
-    either way, with the account of each round."""
+    when the replay keeps the bound, no interval is flagged or a solve fails; the last
+    optimum is returned either way (its `success` says which), with the account of each
+    round."""
     problem, opt = bound.problem, bound.optimal
     if motor is None:
         motor = "variable" if any(c.name == "motor.swash_fraction"
@@ -484,7 +485,8 @@ def refine_cycle(bound: CycleBound, task: PositionTask, *, rounds: int = REFINE_
                                "iterations": opt.stats.get("iterations"),
                                "success": opt.success}
         history.append(row)
-        if excess <= allowed or len(history) > rounds:
+        # A failed solve is reported (its row says so), not refined further.
+        if excess <= allowed or len(history) > rounds or not opt.success:
             break
         errors = np.abs(problem.local_errors(opt)[index])
         row["max_local_error"] = float(errors.max())
