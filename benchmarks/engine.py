@@ -39,8 +39,11 @@ Time is the median of `--repeat` runs; error is the largest deviation of the sta
 max_t |x - x_ref| / max_t |x_ref| over the states, from `simulate` by CVODES at rtol 1e-12.
 The native rows also give the method `simulate` chose (``res.stats["solver"]``), its
 restarts and events. The FMU rows with events of `fmu_events.py` (imported FMUs against
-FMPy) are appended when that benchmark is present. Nothing here asserts a time: the table
-is written to `--out` (the README links it), so that no figure in it is older than a run.
+FMPy) are appended when that benchmark is present. Both workloads are also run by every
+route at eight tolerances from 2e-6 to 1e-8 for their errors only (`tolerance_sweep`;
+skipped with `--quick` or `--no-sweep`), because at one tolerance an error is one sample.
+Nothing here asserts a time: the table is written to `--out` (the README links it), so
+that no figure in it is older than a run.
 """
 
 from __future__ import annotations
@@ -180,6 +183,71 @@ def run_workload(work: Workload, tolerances: tuple[float, ...], repeat: int,
     return rows
 
 
+#: the tolerance sweep's relative tolerances: three per decade from 2e-6 to 1e-8
+SWEEP_TOLERANCES = (2e-6, 1e-6, 5e-7, 2e-7, 1e-7, 5e-8, 2e-8, 1e-8)
+
+
+def tolerance_sweep(work: Workload, folder: Path) -> list[dict]:
+    """Every route's error at `SWEEP_TOLERANCES` (no timing): one tolerance's comparison
+    is a sample of an error that is not monotonic in rtol where a law changes within a
+    fraction of a step. Each row also names the worst state and the time of its worst
+    error."""
+    reference = work.native(1e-12, solver="cvodes")
+
+    def worst(t: np.ndarray, columns: dict[str, np.ndarray]) -> tuple[float, str, float]:
+        best = (0.0, "", 0.0)
+        for n in work.states:
+            dev = np.abs(np.interp(work.grid, t, columns[n]) - reference[n])
+            dev = dev / np.max(np.abs(reference[n]))
+            k = int(np.argmax(dev))
+            if dev[k] > best[0]:
+                best = (float(dev[k]), n, float(work.grid[k]))
+        return best
+
+    me = export_fmu(work.model, folder / "sweep_me.fmu", "2.0", "me", start_values=work.initial)
+    cs = export_fmu(work.model, folder / "sweep_cs.fmu", "2.0", "cs", start_values=work.initial)
+    rows = []
+    for rtol in SWEEP_TOLERANCES:
+        row: dict = {"workload": work.name, "rtol": rtol}
+        for label, options in (("native", {}), ("jit", {"jit": True})):
+            res = work.native(rtol, **options)
+            row[label] = worst(res.t, {n: res[n] for n in work.states})
+        for label, path, kind in (("ME", me, "me"), ("CS", cs, "cs")):
+            out = work.fmpy(path, rtol, kind)
+            row[label] = worst(out["time"], {n: out[n] for n in work.states})
+        rows.append(row)
+        print(f"{work.name} sweep rtol {rtol:.0e}: " + ", ".join(
+            f"{k} {row[k][0]:.1e} ({row[k][1]} at {row[k][2]:.2f} s)"
+            for k in ("native", "jit", "ME", "CS")), flush=True)
+    return rows
+
+
+def sweep_table(rows: list[dict]) -> list[str]:
+    """`tolerance_sweep` as Markdown: each route's error, and the worst over the sweep."""
+    routes = ("native", "jit", "ME", "CS")
+    lines = ["", "## Error across tolerances", "",
+             "The same error at eight tolerances from 2e-6 to 1e-8, on the same grid and "
+             "reference (no timing); the largest of each column, with the state and the time "
+             "where it occurs, in the last row. A route whose step crosses a steep part of a "
+             "law (the hose pressure passing 0 Pa, where the make-up valve opens over "
+             "0.01 MPa: about a millisecond at the dense table's rates) with an error "
+             "estimate that misses it leaves an error far above the rest of its column, at a "
+             "tolerance no neighbour predicts.", "",
+             "| workload | rtol | native | jit | ME FMPy | CS FMPy |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['workload']} | {r['rtol']:.0e} | "
+                     + " | ".join(f"{r[k][0]:.1e}" for k in routes) + " |")
+    for name in dict.fromkeys(r["workload"] for r in rows):
+        mine = [r for r in rows if r["workload"] == name]
+        cells = []
+        for k in routes:
+            top = max(mine, key=lambda r, k=k: r[k][0])
+            cells.append(f"{top[k][0]:.1e} (rtol {top['rtol']:.0e}, {top[k][1]} at "
+                         f"{top[k][2]:.2f} s)")
+        lines.append(f"| {name} | largest | " + " | ".join(cells) + " |")
+    return lines
+
+
 def _line(row: dict) -> str:
     best = min(row["ME FMPy"], row["CS FMPy"])
     return (f"{row['workload']:11} rtol {row['rtol']:.0e}: "
@@ -240,6 +308,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true", help="rtol 1e-6 only, one repeat")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--out", default=None, help="write the Markdown table here")
+    parser.add_argument("--no-sweep", action="store_true",
+                        help="skip the error sweep over eight tolerances")
     args = parser.parse_args(argv)
     tolerances = TOLERANCES[:1] if args.quick else TOLERANCES
     repeat = 1 if args.quick else args.repeat
@@ -249,13 +319,17 @@ def main(argv: list[str] | None = None) -> None:
             folder = Path(tmp) / name.replace(" ", "_")
             folder.mkdir()
             rows += run_workload(Workload(name), tolerances, repeat, folder)
-    extra: list[str] = []
+        sweep: list[dict] = []
+        if not (args.quick or args.no_sweep):
+            for name in ("closed loop", "dense table"):
+                sweep += tolerance_sweep(Workload(name), Path(tmp))
+    extra: list[str] = sweep_table(sweep) if sweep else []
     try:
         import fmu_events
     except ImportError:
         fmu_events = None
     if fmu_events is not None and hasattr(fmu_events, "markdown"):
-        extra = fmu_events.markdown(quick=args.quick)
+        extra += fmu_events.markdown(quick=args.quick)
     text = table(rows, extra, repeat)
     print(text)
     if args.out:
