@@ -252,7 +252,7 @@ def rows(quick: bool = False) -> list[dict[str, Any]]:
 
 
 SWEEP_DT = (0.005, 0.008, 0.01, 0.0125, 0.02)
-SWEEP_RTOL = (1e-7, 1e-8, 1e-9)
+SWEEP_RTOL = (1e-6, 5e-7, 2e-7, 1e-7, 5e-8, 2e-8, 1e-8, 5e-9, 2e-9, 1e-9)
 
 
 def swing_sweep() -> list[dict[str, Any]]:
@@ -295,15 +295,20 @@ def swing_sweep() -> list[dict[str, Any]]:
 def sweep_markdown() -> list[str]:
     """`swing_sweep` as a Markdown table: per rtol, the error ratio on each output grid."""
     rows = swing_sweep()
-    lines = ["", "The imported swing plant (FMI 2.0, as exported) on five output grids: error "
-             "of hydrocomp over error of FMPy (below 1: hydrocomp the more exact), same "
-             "tolerances and references as above.", "",
+    lines = ["", "The imported swing plant (FMI 2.0, as exported) on five output grids and ten "
+             "tolerances: error of hydrocomp over error of FMPy (below 1: hydrocomp the more "
+             "exact), same references as above, and the geometric mean of each column.", "",
              "| rtol | " + " | ".join(f"dt {dt:g} s" for dt in SWEEP_DT) + " |",
              "|---|" + "---|" * len(SWEEP_DT)]
     for rtol in SWEEP_RTOL:
         cells = [r["hydrocomp_error"] / r["fmpy_error"] for dt in SWEEP_DT for r in rows
                  if r["dt"] == dt and r["rtol"] == rtol]
         lines.append(f"| {rtol:.0e} | " + " | ".join(f"{c:.2f}" for c in cells) + " |")
+    # One tolerance is one sample of an error that is not monotonic in rtol; the geometric
+    # mean over the sweep weighs a factor of 3 either way alike.
+    means = [float(np.exp(np.mean([np.log(r["hydrocomp_error"] / r["fmpy_error"])
+                                   for r in rows if r["dt"] == dt]))) for dt in SWEEP_DT]
+    lines.append("| geometric mean | " + " | ".join(f"{c:.2f}" for c in means) + " |")
     return lines
 
 
