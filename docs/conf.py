@@ -46,6 +46,9 @@ exclude_patterns = [
     "tutorial/*.py", "tutorial/GALLERY_HEADER.rst",
     # benchmarks/engine.py writes this table; develop/performance.md includes it.
     "performance.md",
+    # Reports of whole-cycle optimal-cycle runs (optimal_cycle_report); the optimal-control
+    # guide includes them.
+    "records/*.md",
 ]
 
 

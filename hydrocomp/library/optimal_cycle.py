@@ -43,9 +43,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import casadi as ca
 import numpy as np
 
-from ..component import TimeTable
+from ..component import Component, TimeTable
+from ..components.control import PID
+from ..components.sources import TableSource
 from ..errors import ArgumentError
 from ..model import Model
 from ..mpc import ClosedLoopResult, ModelPredictiveController, closed_loop
@@ -60,7 +63,7 @@ from ..optimal_control import (
     replay,
 )
 from ..optimal_control import Path as PathConstraint
-from ..simulate import SimulationResult
+from ..simulate import SimulationResult, simulate
 from ..studies.progress import progress_settings
 from ..validation import number_type
 from .excavator import (
@@ -302,6 +305,11 @@ def bound_excess_by_phase(task: PositionTask, trajectory: SimulationResult, hori
     return rows
 
 
+def _outside(angle: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """How far [rad] `angle` leaves [lower, upper] at worst (0 inside)."""
+    return float(max(np.max(np.maximum(lower - angle, angle - upper)), 0.0))
+
+
 class RetunedPid(NamedTuple):
     """`retune_pid`'s answer: the gains, the run, its largest excess over the bound [rad]
     and every gain pair tried with its excess."""
@@ -333,7 +341,7 @@ def retune_pid(motor: str, task: PositionTask, horizon: float, *,
             lower, upper = position_bound(task, traj.t[cut], tolerance, lag_time,
                                           params.gear_ratio)
             angle = traj["swing_angle.angle"][cut]
-            excess = float(max(np.max(np.maximum(lower - angle, angle - upper)), 0.0))
+            excess = _outside(angle, lower, upper)
             e_in = float(np.interp(horizon, traj.t, traj["energy.pump_shaft"]))
             tried.append({"k": k, "Ti_s": ti, "max_excess_deg": math.degrees(excess),
                           "E_in_J": e_in})
@@ -341,6 +349,102 @@ def retune_pid(motor: str, task: PositionTask, horizon: float, *,
                 best = (gains, traj, excess, e_in)
     assert best is not None
     return RetunedPid(best[0], best[1], best[2], tried)
+
+
+#: Proportional gains [1/rad] and integral times [s] of `track_optimum`'s PI on the swing
+#: angle's deviation from the optimum's angle, tried on this grid (the least excess wins;
+#: ties: the least E_in): k from 5 to 800 times the study's position gains (0.013-0.022
+#: 1/rad; a deviation, not a whole move, is corrected), Ti from the move's scale (10 s)
+#: to the slow drift's (100 s).
+TRACKING_K = (0.1, 0.3, 1.0, 3.0, 10.0)
+TRACKING_TI = (10.0, 100.0)
+
+
+class _Feedforward(Component):
+    """The pump swash fraction of `track_optimum`: the optimum's own value (fed forward)
+    plus a feedback correction, limited to the pump's [0, 1].
+
+    # Ports
+    - `feedforward`, `correction`: RealInputs; `y`: RealOutput, the swash fraction.
+    """
+
+    def build(self) -> None:
+        ff = self.input("feedforward", description="the optimum's swash fraction")
+        correction = self.input("correction", description="feedback correction")
+        self.output("y", ca.fmin(ca.fmax(ff + correction, 0.0), 1.0),
+                    description="swash fraction, limited to [0, 1]")
+
+
+class TrackedOptimum(NamedTuple):
+    """`track_optimum`'s answer: the gains, the run, its largest excess over the bound [rad]
+    and every gain pair tried with its excess."""
+
+    k: float
+    Ti: float
+    trajectory: SimulationResult
+    max_excess: float
+    tried: list[dict[str, float]]
+
+
+def track_optimum(bound: CycleBound, task: PositionTask, motor: str, *,
+                  params: SwingParameters | None = None,
+                  tolerance: float = DEFAULT_ANGLE_TOLERANCE,
+                  lag_time: float = MOVE_LAG_TIME, ks: Sequence[float] = TRACKING_K,
+                  tis: Sequence[float] = TRACKING_TI) -> TrackedOptimum:
+    """The optimum realized in closed loop: its controls fed forward (the motor's too) and
+    a PI on the swing angle's deviation from the optimum's angle added to the pump's, on
+    the circuit the optimum was solved on. An open-loop replay drifts wherever the
+    transcription is inexact, and nothing brings it back; this feedback does, at the cost of
+    the E_in its corrections take. Each pair of `ks` [1/rad] x `tis` [s] is simulated over
+    the optimum's horizon on its grid; the one leaving `position_bound` least (ties: the
+    least E_in) is returned: a feasible controller where its excess is within what the
+    replay is allowed (`REPLAY_TOLERANCE`), as `summarize_position_bound` judges it."""
+    params = params or SwingParameters()
+    opt, problem = bound.optimal, bound.problem
+    grid = opt.t
+    horizon = float(grid[-1])
+    interpolation = "linear" if problem.linear_controls else "hold"
+
+    def table(values: np.ndarray) -> TimeTable:
+        values = np.asarray(values, dtype=float).ravel()
+        return TimeTable(grid, values, "linear") if values.size == grid.size \
+            else TimeTable(grid[:-1], values, interpolation)
+
+    cycle = task.work_cycle(params.gear_ratio)
+    s = _assemble(motor, params, f"swing_tracking_{motor}", cycle.load_torque)
+    s.add(TableSource("reference", table=table(opt["swing_angle.angle"]), unit="rad"),
+          TableSource("feedforward", table=table(opt.controls["pump.swash_fraction"])),
+          PID("controller", k=ks[0], Ti=tis[0], y_min=-1.0, y_max=1.0, error_nominal=0.01),
+          _Feedforward("swash"))
+    s.connect(s.reference.y, s.controller.setpoint)
+    s.connect(s.swing_angle.angle, s.controller.measurement)
+    s.connect(s.controller.y, s.swash.correction)
+    s.connect(s.feedforward.y, s.swash.feedforward)
+    s.connect(s.swash.y, s.pump.swash_fraction)
+    if motor == "variable":
+        s.add(TableSource("motor_feedforward", table=table(opt.controls["motor.swash_fraction"])))
+        s.connect(s.motor_feedforward.y, s.motor.swash_fraction)
+    _energy_accounts(s)
+    model = s.compile()
+    initial = {n: float(v) for n, v in zip(problem.model.state_names, problem.x_start)
+               if n in model.state_names}
+    initial.update({n: v for n, v in problem.initial.items() if n in model.state_names})
+    lower, upper = position_bound(task, grid, tolerance, lag_time, params.gear_ratio)
+    best, tried = None, []
+    for k in ks:
+        for ti in tis:
+            traj = simulate(model, t=grid, initial=initial,
+                            parameters={**problem.parameters, "controller.k": k,
+                                        "controller.Ti": ti}, rtol=1e-8, atol=1e-8)
+            angle = traj["swing_angle.angle"]
+            excess = _outside(angle, lower, upper)
+            e_in = float(traj["energy.pump_shaft"][-1])
+            tried.append({"k": k, "Ti_s": ti, "max_excess_deg": math.degrees(excess),
+                          "E_in_J": e_in})
+            if best is None or (excess, e_in) < (best[2], best[3]):
+                best = (k, ti, excess, e_in, traj)
+    assert best is not None and horizon > 0
+    return TrackedOptimum(best[0], best[1], best[4], best[2], tried)
 
 
 class CycleBound(NamedTuple):
@@ -821,16 +925,18 @@ def summarize_replay(opt: OptimalControlResult, again: SimulationResult, lower: 
 
 def summarize_position_bound(task: PositionTask, bound: CycleBound,
                              replayed: SimulationResult, retuned: RetunedPid | None = None, *,
+                             tracked: TrackedOptimum | None = None,
                              tolerance: float = DEFAULT_ANGLE_TOLERANCE,
                              lag_time: float = MOVE_LAG_TIME, task_name: str = "point_to_point",
                              gear_ratio: float = 166.0) -> dict[str, Any]:
     """The point-to-point bound and who keeps it: the tolerance and lag, the PID's excess
     by phase (does it stay inside?), the SUNDIALS replay of the optimum's controls
-    (`replayed`) against `REPLAY_TOLERANCE`, the `retuned` PID when given, and the
-    comparison controller: the retuned PID where it keeps the bound, else the optimum's own
-    controls replayed open loop (the best feasible controller found). ``bound_holds``: the
-    optimum needs no more E_in than a comparison PID that keeps the bound, or (none does)
-    its replay keeps the bound to `REPLAY_TOLERANCE`."""
+    (`replayed`) against `REPLAY_TOLERANCE`, the `retuned` PID and the `tracked` optimum
+    (`track_optimum`) when given, and the comparison controller: the retuned PID where it
+    keeps the bound, else the optimum's own controls replayed open loop where that keeps
+    it, else the tracked optimum where it keeps it to `REPLAY_TOLERANCE` (the best feasible
+    controller found). ``bound_holds``: the optimum needs no more E_in than a comparison
+    controller that keeps the bound (the replay: it keeps it to `REPLAY_TOLERANCE`)."""
     opt = bound.optimal
     horizon = float(opt.t[-1])
     allowed = REPLAY_TOLERANCE * tolerance
@@ -866,6 +972,7 @@ def summarize_position_bound(task: PositionTask, bound: CycleBound,
     comparison = {"name": "the optimum's controls replayed open loop by SUNDIALS",
                   "E_in_J": e_replay, "meets_bound": replay_ok}
     bound_holds = replay_ok
+    pid_kept = False
     if retuned is not None:
         e_retuned = float(np.interp(horizon, retuned.trajectory.t,
                                     retuned.trajectory["energy.pump_shaft"]))
@@ -877,10 +984,28 @@ def summarize_position_bound(task: PositionTask, bound: CycleBound,
                               "excess_by_phase": rows(retuned.trajectory),
                               "tried": retuned.tried}
         if retuned_ok:
+            pid_kept = True
             comparison = {"name": f"the position PID retuned to k = {retuned.gains.k:g} 1/rad, "
                                   f"Ti = {retuned.gains.Ti:g} s", "E_in_J": e_retuned,
                           "meets_bound": True}
             bound_holds = opt.final("energy.pump_shaft") <= e_retuned
+    if tracked is not None:
+        e_tracked = float(np.interp(horizon, tracked.trajectory.t,
+                                    tracked.trajectory["energy.pump_shaft"]))
+        tracked_ok = tracked.max_excess <= allowed
+        out["tracked_optimum"] = {"k": tracked.k, "Ti_s": tracked.Ti,
+                                  "meets_bound": tracked_ok,
+                                  "max_excess_deg": math.degrees(tracked.max_excess),
+                                  "allowed_excess_deg": math.degrees(allowed),
+                                  "E_in_J": e_tracked,
+                                  "excess_by_phase": rows(tracked.trajectory),
+                                  "tried": tracked.tried}
+        if tracked_ok and not replay_ok and not pid_kept:
+            comparison = {"name": f"the optimum's controls fed forward with a PI on the angle's "
+                                  f"deviation from the optimum (k = {tracked.k:g} 1/rad, "
+                                  f"Ti = {tracked.Ti:g} s)", "E_in_J": e_tracked,
+                          "meets_bound": True}
+            bound_holds = opt.final("energy.pump_shaft") <= e_tracked
     out["comparison_controller"] = comparison
     out["bound_holds"] = bound_holds
     out["statement"] = _bound_statement(out)
@@ -910,6 +1035,12 @@ def _bound_statement(s: dict[str, Any]) -> str:
     text.append(f"The SUNDIALS replay of the optimum {stays} within it to "
                 f"{rep['allowed_excess_deg']:.3f} deg (largest excess "
                 f"{rep['max_excess_deg']:.4f} deg).")
+    if "tracked_optimum" in s:
+        r = s["tracked_optimum"]
+        keeps = "keeps it" if r["meets_bound"] else "does not keep it"
+        text.append(f"The optimum fed forward with a PI on the angle's deviation from it "
+                    f"(k = {r['k']:g} 1/rad) {keeps} to {r['allowed_excess_deg']:.3f} deg "
+                    f"(largest excess {r['max_excess_deg']:.4f} deg).")
     text.append(f"Comparison controller: {s['comparison_controller']['name']}.")
     return " ".join(text)
 
@@ -936,9 +1067,14 @@ def summarize_mpc(mpc: CycleMpc) -> dict[str, Any]:
 
 def write_outputs(summary: dict[str, Any], opt: OptimalControlResult, pid: SimulationResult,
                   out_dir: Path) -> None:
-    """summary.json, trajectories.csv (optimum and PID on the control grid) and a plot."""
+    """summary.json, report.md (`optimal_cycle_report.report_markdown`), trajectories.csv
+    (optimum and PID on the control grid) and a plot."""
+    from hydrocomp.library.optimal_cycle_report import report_markdown
+
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    text = json.dumps(summary, indent=2, default=float)
+    (out_dir / "summary.json").write_text(text)
+    (out_dir / "report.md").write_text(report_markdown(json.loads(text)))
     names = ["inertia.w", "swing_angle.angle", "hose.p", "pump.swash_fraction",
              "motor.swash_fraction", "energy.pump_shaft", "energy.motor_shaft"]
     names = [n for n in names if n in opt]
@@ -1083,7 +1219,14 @@ def run(args: argparse.Namespace) -> int:
                                       else DEFAULT_ANGLE_TOLERANCE))
     if task is not None:
         retuned = retune_pid(args.motor, task, float(opt.t[-1])) if args.retune else None
+        replay_excess = max((r["max_excess_deg"] for r in bound_excess_by_phase(
+            task, replayed, float(opt.t[-1]), DEFAULT_ANGLE_TOLERANCE, MOVE_LAG_TIME)),
+            default=0.0)
+        # Where the open-loop replay drifts out, the optimum is realized in closed loop.
+        tracked = track_optimum(bound, task, args.motor) if math.radians(replay_excess) > (
+            REPLAY_TOLERANCE * DEFAULT_ANGLE_TOLERANCE) else None
         summary["position_bound"] = summarize_position_bound(task, bound, replayed, retuned,
+                                                             tracked=tracked,
                                                              task_name=args.position_task)
         summary["bound_holds"] = summary["position_bound"]["bound_holds"]
         print(summary["position_bound"]["statement"])

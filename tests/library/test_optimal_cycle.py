@@ -38,6 +38,7 @@ from hydrocomp.library.optimal_cycle import (
     solve_windows,
     summarize_position_bound,
     summarize_replay,
+    track_optimum,
     velocity_band,
 )
 
@@ -355,6 +356,38 @@ def test_point_to_point_optimum_replayed_by_sundials_keeps_the_bound(p2p):
 
 
 @pytest.mark.slow
+def test_tracking_the_optimum_keeps_the_bound_where_the_open_loop_replay_drifts(p2p):
+    # A pump 3 % smaller than the one the optimum was solved for. Open loop (feedback gain
+    # 1e-9 1/rad, integral time 1e9 s: none), the swing falls short of the loaded swing's
+    # 90 deg move by about 3 % of it, 2.7 deg, of which the bound's 1 deg tolerance takes
+    # one; with the PI on the angle's deviation from the optimum's angle it keeps the bound
+    # to REPLAY_TOLERANCE.
+    task = position_task()
+    base = SwingParameters()
+    small = dataclasses.replace(base, pump_displacement=0.97 * base.pump_displacement)
+    allowed = REPLAY_TOLERANCE * DEFAULT_ANGLE_TOLERANCE
+    open_loop = track_optimum(p2p, task, "fixed", params=small, ks=(1e-9,), tis=(1e9,))
+    tracked = track_optimum(p2p, task, "fixed", params=small)
+    assert open_loop.max_excess > math.radians(0.03 * 90.0 - 1.0)
+    assert tracked.max_excess <= allowed
+    assert len(tracked.tried) == 10
+    # On the plant it was solved for the feedback has next to nothing to correct: the E_in
+    # is the optimum's to 1e-4.
+    same = track_optimum(p2p, task, "fixed")
+    assert same.max_excess <= allowed
+    assert same.trajectory.final("energy.pump_shaft") == pytest.approx(
+        p2p.optimal.final("energy.pump_shaft"), rel=1e-4)
+    # Where the replay (here the open-loop run) leaves the bound and the tracked optimum
+    # keeps it, the tracked optimum is the comparison controller.
+    summary = summarize_position_bound(task, p2p, open_loop.trajectory, tracked=tracked)
+    assert summary["optimum_replay"]["meets_bound"] is False
+    assert summary["tracked_optimum"]["meets_bound"] is True
+    assert summary["comparison_controller"]["name"].startswith(
+        "the optimum's controls fed forward with a PI")
+    assert "fed forward with a PI" in summary["statement"]
+
+
+@pytest.mark.slow
 def test_summary_says_where_the_pid_leaves_the_bound_and_names_the_comparison(p2p):
     opt, pid, pid_held, problem = p2p
     task = position_task()
@@ -440,6 +473,14 @@ def test_cli_point_to_point_reports_the_bound(tmp_path):
     assert bound["comparison_controller"]["name"] == (
         "the optimum's controls replayed open loop by SUNDIALS")
     assert isinstance(bound["pid_meets_bound"], bool)
+    # report.md renders the same summary: its energies (kJ, two decimals), the replay's
+    # excess and one row per refinement round.
+    report = (out / "report.md").read_text()
+    assert f"| optimum | {summary['optimal']['E_in_J'] / 1e3:.2f} |" in report
+    assert f"| PID | {summary['pid']['E_in_J'] / 1e3:.2f} |" in report
+    assert f"largest excess {bound['optimum_replay']['max_excess_deg']:.4f} deg" in report
+    assert report.count("\n| 0 | 44 | - |") == 1
+    assert f"keeps it): {'yes' if summary['bound_holds'] else 'no'}." in report
 
 
 def test_cli_refuses_mpc_on_the_point_to_point_task(capsys):
