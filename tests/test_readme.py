@@ -38,7 +38,7 @@ LONG = {"demo", "displacement-table", "robust", "swing", "cross-check", "benchma
         "benchmarks/engine.py", "sweep", "reconcile"}
 #: Commands too long for CI (the optimal-control benchmark solves a 20 s window by two
 #: transcriptions, several minutes each): run under `manual`.
-MANUAL = {"benchmarks/optimal_cycle.py"}
+MANUAL = {"benchmarks/optimal_cycle.py", "benchmarks/refine_indicator.py"}
 
 
 def is_manual(words: list[str]) -> bool:
