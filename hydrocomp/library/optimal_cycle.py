@@ -170,6 +170,11 @@ REFINE_THRESHOLD = 1.0e-6
 REFINE_FACTOR = 4
 #: Refinement rounds at most (each a solve from the previous optimum).
 REFINE_ROUNDS = 3
+#: `back_off`'s margin: the bound is tightened by this multiple of the replay's largest
+#: excess. A tighter bound moves the trajectory the transcription misjudges only a little
+#: (the drift is the braking the collocation credits and the circuit cannot give), so the
+#: drift stays about the same size; half as much again covers that change.
+BACK_OFF_FACTOR = 1.5
 
 
 def open_loop_model(motor: str, cycle: WorkCycle, params: SwingParameters | None = None
@@ -606,6 +611,44 @@ def refine_cycle(bound: CycleBound, task: PositionTask, *, rounds: int = REFINE_
     return RefinedCycle(bound, replayed, history)
 
 
+class BackedOff(NamedTuple):
+    """`back_off`'s answer: the margin [rad] the bound was tightened by, the optimum within
+    the tightened bound, its SUNDIALS replay, and the replay's largest excess over the
+    stated (untightened) bound [rad]."""
+
+    margin: float
+    bound: CycleBound
+    replayed: SimulationResult
+    max_excess: float
+
+
+def back_off(bound: CycleBound, task: PositionTask, motor: str, excess: float, *,
+             factor: float = BACK_OFF_FACTOR, tolerance: float = DEFAULT_ANGLE_TOLERANCE,
+             lag_time: float = MOVE_LAG_TIME,
+             solver_options: dict[str, Any] | None = None) -> BackedOff:
+    """The point-to-point problem solved again within a bound tightened by `factor` times
+    the replay's largest `excess` [rad] (constraint back-off), from `bound`'s optimum on its
+    grid, and its SUNDIALS replay judged against the stated bound (`tolerance`,
+    `lag_time`). Where the transcription credits the swing with braking the circuit cannot
+    give, no refinement or feedback brings the replay back (a one-quadrant pump brakes
+    only through the load); the tightened optimum is then a feasible controller, its
+    replay inside the stated bound, at the E_in the margin costs."""
+    opt = bound.optimal
+    horizon = float(opt.t[-1])
+    margin = factor * excess
+    if not 0 < margin < tolerance:
+        raise ValueError(f"back_off: the margin {math.degrees(margin):.4g} deg must lie in "
+                         f"(0, {math.degrees(tolerance):g}) deg, the bound's tolerance")
+    tighter = solve_cycle("position", motor, dt=POINT_TO_POINT_DT, t_end=horizon,
+                          angle_tolerance=tolerance - margin, move_lag_time=lag_time,
+                          pid=bound.pid, start=opt, grid=opt.t, solver_options=solver_options,
+                          position_task=task)
+    replayed = tighter.problem.replay(tighter.optimal.controls)
+    rows = bound_excess_by_phase(task, replayed, horizon, tolerance, lag_time)
+    worst = math.radians(max((r["max_excess_deg"] for r in rows), default=0.0))
+    return BackedOff(margin, tighter, replayed, worst)
+
+
 def _least_input_energy(setup: _Setup, grid: np.ndarray, params: SwingParameters,
                         degree: int, warm_start: SimulationResult | OptimalControlResult,
                         solver_options: dict[str, Any] | None, method: str = "collocation"
@@ -926,6 +969,7 @@ def summarize_replay(opt: OptimalControlResult, again: SimulationResult, lower: 
 def summarize_position_bound(task: PositionTask, bound: CycleBound,
                              replayed: SimulationResult, retuned: RetunedPid | None = None, *,
                              tracked: TrackedOptimum | None = None,
+                             backed_off: BackedOff | None = None,
                              tolerance: float = DEFAULT_ANGLE_TOLERANCE,
                              lag_time: float = MOVE_LAG_TIME, task_name: str = "point_to_point",
                              gear_ratio: float = 166.0) -> dict[str, Any]:
@@ -934,7 +978,8 @@ def summarize_position_bound(task: PositionTask, bound: CycleBound,
     (`replayed`) against `REPLAY_TOLERANCE`, the `retuned` PID and the `tracked` optimum
     (`track_optimum`) when given, and the comparison controller: the retuned PID where it
     keeps the bound, else the optimum's own controls replayed open loop where that keeps
-    it, else the tracked optimum where it keeps it to `REPLAY_TOLERANCE` (the best feasible
+    it, else the tracked optimum where it keeps it to `REPLAY_TOLERANCE`, else the
+    `backed_off` optimum's replay where it keeps the stated bound (the best feasible
     controller found). ``bound_holds``: the optimum needs no more E_in than a comparison
     controller that keeps the bound (the replay: it keeps it to `REPLAY_TOLERANCE`)."""
     opt = bound.optimal
@@ -1006,6 +1051,26 @@ def summarize_position_bound(task: PositionTask, bound: CycleBound,
                                   f"Ti = {tracked.Ti:g} s)", "E_in_J": e_tracked,
                           "meets_bound": True}
             bound_holds = opt.final("energy.pump_shaft") <= e_tracked
+    if backed_off is not None:
+        e_backed = backed_off.replayed.final("energy.pump_shaft")
+        backed_ok = backed_off.max_excess <= allowed
+        out["backed_off"] = {
+            "margin_deg": math.degrees(backed_off.margin),
+            "solved_tolerance_deg": math.degrees(tolerance - backed_off.margin),
+            "success": backed_off.bound.optimal.success,
+            "E_in_J": backed_off.bound.optimal.final("energy.pump_shaft"),
+            "replay_E_in_J": e_backed, "meets_bound": backed_ok,
+            "max_excess_deg": math.degrees(backed_off.max_excess),
+            "allowed_excess_deg": math.degrees(allowed),
+            "excess_by_phase": rows(backed_off.replayed)}
+        comparison_kept = pid_kept or replay_ok or (
+            tracked is not None and out["tracked_optimum"]["meets_bound"])
+        if backed_ok and backed_off.bound.optimal.success and not comparison_kept:
+            comparison = {"name": f"the optimum within the bound tightened by "
+                                  f"{math.degrees(backed_off.margin):.3f} deg, its controls "
+                                  f"replayed open loop by SUNDIALS", "E_in_J": e_backed,
+                          "meets_bound": True}
+            bound_holds = opt.final("energy.pump_shaft") <= e_backed
     out["comparison_controller"] = comparison
     out["bound_holds"] = bound_holds
     out["statement"] = _bound_statement(out)
@@ -1041,6 +1106,12 @@ def _bound_statement(s: dict[str, Any]) -> str:
         text.append(f"The optimum fed forward with a PI on the angle's deviation from it "
                     f"(k = {r['k']:g} 1/rad) {keeps} to {r['allowed_excess_deg']:.3f} deg "
                     f"(largest excess {r['max_excess_deg']:.4f} deg).")
+    if "backed_off" in s:
+        r = s["backed_off"]
+        keeps = "keeps the stated bound" if r["meets_bound"] else "does not keep the bound"
+        text.append(f"Solved within the bound tightened by {r['margin_deg']:.3f} deg, the "
+                    f"optimum's replay {keeps} (largest excess {r['max_excess_deg']:.4f} deg; "
+                    f"E_in {r['replay_E_in_J'] / 1e3:.2f} kJ).")
     text.append(f"Comparison controller: {s['comparison_controller']['name']}.")
     return " ".join(text)
 
@@ -1222,11 +1293,19 @@ def run(args: argparse.Namespace) -> int:
         replay_excess = max((r["max_excess_deg"] for r in bound_excess_by_phase(
             task, replayed, float(opt.t[-1]), DEFAULT_ANGLE_TOLERANCE, MOVE_LAG_TIME)),
             default=0.0)
-        # Where the open-loop replay drifts out, the optimum is realized in closed loop.
-        tracked = track_optimum(bound, task, args.motor) if math.radians(replay_excess) > (
-            REPLAY_TOLERANCE * DEFAULT_ANGLE_TOLERANCE) else None
+        # Where the open-loop replay drifts out, the optimum is realized in closed loop, and
+        # solved again within a bound tightened by the drift.
+        drifts = math.radians(replay_excess) > REPLAY_TOLERANCE * DEFAULT_ANGLE_TOLERANCE
+        tracked = track_optimum(bound, task, args.motor) if drifts else None
+        backed = None
+        if drifts and math.radians(BACK_OFF_FACTOR * replay_excess) < DEFAULT_ANGLE_TOLERANCE:
+            with progress_settings(quiet=getattr(args, "quiet", False)), \
+                    IpoptProgress(f"optimal cycle ({args.control}, {args.motor}, back-off)") \
+                    as progress:
+                backed = back_off(bound, task, args.motor, math.radians(replay_excess),
+                                  solver_options=progress.solver_options())
         summary["position_bound"] = summarize_position_bound(task, bound, replayed, retuned,
-                                                             tracked=tracked,
+                                                             tracked=tracked, backed_off=backed,
                                                              task_name=args.position_task)
         summary["bound_holds"] = summary["position_bound"]["bound_holds"]
         print(summary["position_bound"]["statement"])

@@ -75,6 +75,14 @@ def report_markdown(summary: dict[str, Any], *, title: str | None = None) -> str
                          f"{r['max_excess_deg']:.4f} deg against the "
                          f"{r['allowed_excess_deg']:.3f} deg allowed; "
                          f"{_phases(r['excess_by_phase'])}.")
+        if "backed_off" in bound:
+            r = bound["backed_off"]
+            lines.append(f"- Solved again within the bound tightened by {r['margin_deg']:.3f} deg "
+                         f"(to {r['solved_tolerance_deg']:.3f} deg): E_in {_kj(r['E_in_J'])} kJ, "
+                         f"its SUNDIALS replay {_kj(r['replay_E_in_J'])} kJ with a largest "
+                         f"excess over the stated bound of {r['max_excess_deg']:.4f} deg "
+                         f"against the {r['allowed_excess_deg']:.3f} deg allowed; "
+                         f"{_phases(r['excess_by_phase'])}.")
         rep = bound["optimum_replay"]
         lines += [f"- The optimum's SUNDIALS replay: largest excess "
                   f"{rep['max_excess_deg']:.4f} deg against the "

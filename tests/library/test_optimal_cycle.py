@@ -29,6 +29,7 @@ from hydrocomp.library.optimal_cycle import (
     REFINE_THRESHOLD,
     REPLAY_TOLERANCE,
     WIDENING_MARGIN,
+    back_off,
     band_on,
     position_bound,
     refine_cycle,
@@ -385,6 +386,34 @@ def test_tracking_the_optimum_keeps_the_bound_where_the_open_loop_replay_drifts(
     assert summary["comparison_controller"]["name"].startswith(
         "the optimum's controls fed forward with a PI")
     assert "fed forward with a PI" in summary["statement"]
+
+
+@pytest.mark.slow
+def test_back_off_solves_within_the_tightened_bound_and_judges_the_stated_one(p2p):
+    # As if the replay had left the bound by 0.05 deg: the problem is solved within the
+    # bound tightened by 1.5 x 0.05 = 0.075 deg. A tighter bound needs no less E_in (to
+    # IPOPT's tolerance, 1e-8 relative here), the collocated angle keeps the tightened
+    # bound at every grid point, and the replay is judged against the stated 1 deg.
+    task = position_task()
+    opt = p2p.optimal
+    backed = back_off(p2p, task, "fixed", math.radians(0.05))
+    assert backed.margin == pytest.approx(math.radians(0.075))
+    tight = backed.bound.optimal
+    assert tight.success
+    assert tight.final("energy.pump_shaft") >= opt.final("energy.pump_shaft") * (1 - 1e-8)
+    lower, upper = position_bound(task, tight.t, DEFAULT_ANGLE_TOLERANCE - backed.margin)
+    angle = tight["swing_angle.angle"]
+    assert np.all(angle >= lower - 1e-6) and np.all(angle <= upper + 1e-6)
+    assert backed.max_excess <= REPLAY_TOLERANCE * DEFAULT_ANGLE_TOLERANCE
+    summary = summarize_position_bound(task, p2p, p2p.problem.replay(opt.controls),
+                                       backed_off=backed)
+    assert summary["backed_off"]["margin_deg"] == pytest.approx(0.075)
+    assert summary["backed_off"]["meets_bound"] is True
+    # The optimum's own replay keeps the bound here: it stays the comparison controller.
+    assert summary["comparison_controller"]["name"] == (
+        "the optimum's controls replayed open loop by SUNDIALS")
+    with pytest.raises(ValueError, match="back_off: the margin 1.5 deg"):
+        back_off(p2p, task, "fixed", math.radians(1.0))
 
 
 @pytest.mark.slow
