@@ -245,7 +245,7 @@ def sweep_table(rows: list[dict]) -> list[str]:
             cells.append(f"{top[k][0]:.1e} (rtol {top['rtol']:.0e}, {top[k][1]} at "
                          f"{top[k][2]:.2f} s)")
         lines.append(f"| {name} | largest | " + " | ".join(cells) + " |")
-    return lines
+    return lines + [""]
 
 
 def _line(row: dict) -> str:

@@ -32,19 +32,23 @@ def _phases(rows: list[dict[str, Any]]) -> str:
                      f"{r['time_outside_s']:.1f} s" for r in out)
 
 
-def report_markdown(summary: dict[str, Any], *, title: str | None = None) -> str:
+def report_markdown(summary: dict[str, Any], *, title: str | None = None,
+                    note: str | None = None) -> str:
     """`summary` (the dict ``hydrocomp optimal-cycle`` writes to ``summary.json``) as
     Markdown: the problem, the optimum and its SUNDIALS replay, the PID beside it, and on
     the point-to-point task the bound, who keeps it and the mesh refinement's rounds.
-    Energies in kJ, angles in deg, times in s."""
+    Energies in kJ, angles in deg, times in s. `note`: a paragraph under the title (where
+    and how the run was made)."""
     control, motor = summary["control"], summary["motor"]
     opt, pid, solver = summary["optimal"], summary["pid"], summary["solver"]
     replay = opt.get("sundials_replay", {})
-    lines = [f"# {title or f'Optimal cycle: {control} control, {motor} motor'}", "",
-             f"Horizon {summary['horizon_s']:g} s, control grid {summary['control_grid_s']:g} s, "
-             f"Radau collocation of degree {summary['collocation_degree']}.", "",
-             "| | E_in [kJ] | cumulative efficiency |", "|---|---|---|",
-             f"| optimum | {_kj(opt['E_in_J'])} | {100 * opt['cumulative_efficiency']:.2f} % |"]
+    lines = [f"# {title or f'Optimal cycle: {control} control, {motor} motor'}", ""]
+    if note:
+        lines += [note, ""]
+    lines += [f"Horizon {summary['horizon_s']:g} s, control grid {summary['control_grid_s']:g} s, "
+              f"Radau collocation of degree {summary['collocation_degree']}.", "",
+              "| | E_in [kJ] | cumulative efficiency |", "|---|---|---|",
+              f"| optimum | {_kj(opt['E_in_J'])} | {100 * opt['cumulative_efficiency']:.2f} % |"]
     if replay:
         lines.append(f"| optimum's controls replayed by SUNDIALS | {_kj(replay['E_in_J'])} "
                      f"(relative difference {replay['E_in_relative_difference']:+.1e}) | |")
@@ -89,9 +93,8 @@ def report_markdown(summary: dict[str, Any], *, title: str | None = None) -> str
                   f"{rep['allowed_excess_deg']:.3f} deg allowed; "
                   f"{_phases(rep['excess_by_phase'])}.",
                   f"- Comparison controller: {bound['comparison_controller']['name']}.",
-                  "- The optimum is the bound (it needs no more E_in than a PID that keeps "
-                  "the bound, or, where none does, its replay keeps it): "
-                  f"{'yes' if bound['bound_holds'] else 'no'}."]
+                  "- The optimum is the bound (the comparison controller keeps the bound "
+                  f"and needs no less E_in): {'yes' if bound['bound_holds'] else 'no'}."]
     rounds = summary.get("mesh_refinement")
     if rounds:
         lines += ["", "## Mesh refinement", "",
@@ -110,8 +113,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("summary", type=Path, help="the run's summary.json")
     parser.add_argument("--out", type=Path, default=None, help="write here (default: print)")
     parser.add_argument("--title", default=None, help="the report's heading")
+    parser.add_argument("--note", default=None,
+                        help="a paragraph under the heading: the command, the commit, the "
+                             "machine and the wall time of the run")
     args = parser.parse_args(argv)
-    text = report_markdown(json.loads(args.summary.read_text()), title=args.title)
+    text = report_markdown(json.loads(args.summary.read_text()), title=args.title,
+                           note=args.note)
     if args.out is None:
         print(text, end="")
     else:

@@ -509,7 +509,7 @@ def test_cli_point_to_point_reports_the_bound(tmp_path):
     assert f"| PID | {summary['pid']['E_in_J'] / 1e3:.2f} |" in report
     assert f"largest excess {bound['optimum_replay']['max_excess_deg']:.4f} deg" in report
     assert report.count("\n| 0 | 44 | - |") == 1
-    assert f"keeps it): {'yes' if summary['bound_holds'] else 'no'}." in report
+    assert f"no less E_in): {'yes' if summary['bound_holds'] else 'no'}." in report
 
 
 def test_cli_refuses_mpc_on_the_point_to_point_task(capsys):
