@@ -37,8 +37,11 @@ PLACEHOLDERS = {"package.module:factory": "hydrocomp.library.excavator:swing_pla
 LONG = {"demo", "displacement-table", "robust", "swing", "cross-check", "benchmarks/run.py",
         "benchmarks/engine.py", "sweep", "reconcile"}
 #: Commands too long for CI (the optimal-control benchmark solves a 20 s window by two
-#: transcriptions, several minutes each): run under `manual`.
-MANUAL = {"benchmarks/optimal_cycle.py", "benchmarks/refine_indicator.py"}
+#: transcriptions, several minutes each), or that need their output (the report of a
+#: whole-cycle run's summary.json; tests/library/test_optimal_cycle_report.py renders the
+#: kept ones): run under `manual`.
+MANUAL = {"benchmarks/optimal_cycle.py", "benchmarks/refine_indicator.py",
+          "hydrocomp.library.optimal_cycle_report"}
 
 
 def is_manual(words: list[str]) -> bool:
@@ -49,7 +52,7 @@ def is_manual(words: list[str]) -> bool:
     variants refine that grid in up to three more solves, tens of minutes in all (the
     measurements of docs/guide/optimal_control.md).
     """
-    if any(w in MANUAL for w in words[:2]):
+    if any(w in MANUAL for w in words[:3]):
         return True
     return words[:2] == ["hydrocomp", "optimal-cycle"] and "--t-end" not in words
 #: Options added when a command is run here: the README names `--quick` for the benchmarks.

@@ -358,7 +358,7 @@ def retune_pid(motor: str, task: PositionTask, horizon: float, *,
 
 #: Proportional gains [1/rad] and integral times [s] of `track_optimum`'s PI on the swing
 #: angle's deviation from the optimum's angle, tried on this grid (the least excess wins;
-#: ties: the least E_in): k from 5 to 800 times the study's position gains (0.013-0.022
+#: ties: the least E_in): k from about 5 to 770 times the study's position gains (0.013-0.022
 #: 1/rad; a deviation, not a whole move, is corrected), Ti from the move's scale (10 s)
 #: to the slow drift's (100 s).
 TRACKING_K = (0.1, 0.3, 1.0, 3.0, 10.0)
@@ -407,7 +407,6 @@ def track_optimum(bound: CycleBound, task: PositionTask, motor: str, *,
     params = params or SwingParameters()
     opt, problem = bound.optimal, bound.problem
     grid = opt.t
-    horizon = float(grid[-1])
     interpolation = "linear" if problem.linear_controls else "hold"
 
     def table(values: np.ndarray) -> TimeTable:
@@ -448,7 +447,7 @@ def track_optimum(bound: CycleBound, task: PositionTask, motor: str, *,
                           "E_in_J": e_in})
             if best is None or (excess, e_in) < (best[2], best[3]):
                 best = (k, ti, excess, e_in, traj)
-    assert best is not None and horizon > 0
+    assert best is not None
     return TrackedOptimum(best[0], best[1], best[4], best[2], tried)
 
 
