@@ -59,13 +59,11 @@ from ..components.efficiency import (
     FiveCoefficientLaw,
     FourQuadrantLossLaw,
 )
-from ..components.lines import CheckValve, Hose, LaminarLeakage, ReliefValve, Tank, Volume
+from ..components.lines import CheckValve, Hose, Tank, Volume
 from ..components.machines import (
     ChargePump,
-    FixedDisplacementMotor,
     FourQuadrantMotor,
     OverCenterPump,
-    VariableDisplacementPump,
 )
 from ..components.mechanics import (
     AngleSensor,
@@ -103,6 +101,7 @@ from .excavator import (
     WorkCycle,
     _energy_accounts,
     initial_conditions,
+    open_circuit_parts,
     study_gains,
     work_cycle,
 )
@@ -451,24 +450,6 @@ def _engine_accounts(s: System) -> None:
                 "work of the auxiliary load on the crankshaft")
 
 
-def _thesis_open_parts(p: SwingParameters) -> list:
-    """The thesis's open-circuit parts with the fixed motor (`excavator._assemble`'s):
-    pump, hose, leakage, relief, make-up check, motor and tank."""
-    return [
-        VariableDisplacementPump("pump", displacement=p.pump_displacement,
-                                 viscosity=p.viscosity, efficiency=p.pump_law,
-                                 regularization=p.regularization),
-        Hose("hose", p_start=p.initial_pressure),
-        LaminarLeakage("leakage"),
-        ReliefValve("relief", cracking_pressure=p.relief_pressure),
-        CheckValve("makeup", transition_width=p.makeup_transition_width),
-        FixedDisplacementMotor("motor", displacement=p.motor_displacement,
-                               viscosity=p.viscosity, efficiency=p.motor_law,
-                               regularization=p.regularization),
-        Tank("tank"),
-    ]
-
-
 def open_circuit(params: SwingParameters | None = None, cycle: WorkCycle | None = None,
                  accumulator: bool = False) -> System:
     """The thesis's open circuit (the parts and connections of `excavator._assemble`, fixed
@@ -481,7 +462,7 @@ def open_circuit(params: SwingParameters | None = None, cycle: WorkCycle | None 
     s = System("swing_accumulator" if accumulator else "swing_open")
     _engine_with_auxiliary(s, p)
     s.add(
-        *_thesis_open_parts(p),
+        *open_circuit_parts(p), Tank("tank"),
     )
     _swing_mechanics(s, p, cycle.load_torque)
     s.connect(s.engine.flange, s.pump.flange)
@@ -569,7 +550,7 @@ def directional_circuit(params: SwingParameters | None = None,
     s = System("swing_directional")
     _engine_with_auxiliary(s, p)
     s.add(
-        *_thesis_open_parts(p),
+        *open_circuit_parts(p), Tank("tank"),
         ProportionalDirectionalValve("valve", max_area=DIRECTIONAL_VALVE_AREA),
         Hose("line_a", p_start=0.0), Hose("line_b", p_start=0.0),
         CheckValve("anticav_a", transition_width=p.makeup_transition_width),

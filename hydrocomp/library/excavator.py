@@ -453,13 +453,10 @@ def swing_plant(motor: str = "fixed", params: SwingParameters | None = None,
     return _assemble(motor, params or SwingParameters(), name, load_table=None)
 
 
-def _assemble(motor: str, p: SwingParameters, name: str,
-              load_table: TimeTable | None) -> System:
-    if motor not in ("fixed", "variable"):
-        raise ValueError(f"motor must be 'fixed' or 'variable', got {motor!r}")
-    s = System(name)
-    s.add(
-        SpeedSource("prime_mover", speed=p.pump_speed),
+def open_circuit_parts(p: SwingParameters, motor: str = "fixed") -> list[Component]:
+    """The thesis's open circuit (sec 2.2-2.4) but its tank: pump, hose, leakage, relief
+    valve, make-up check valve and the `motor` ("fixed" or "variable"), unconnected."""
+    return [
         VariableDisplacementPump("pump", displacement=p.pump_displacement,
                                  viscosity=p.viscosity, efficiency=p.pump_law,
                                  regularization=p.regularization),
@@ -470,6 +467,17 @@ def _assemble(motor: str, p: SwingParameters, name: str,
         (FixedDisplacementMotor if motor == "fixed" else VariableDisplacementMotor)(
             "motor", displacement=p.motor_displacement, viscosity=p.viscosity,
             efficiency=p.motor_law, regularization=p.regularization),
+    ]
+
+
+def _assemble(motor: str, p: SwingParameters, name: str,
+              load_table: TimeTable | None) -> System:
+    if motor not in ("fixed", "variable"):
+        raise ValueError(f"motor must be 'fixed' or 'variable', got {motor!r}")
+    s = System(name)
+    s.add(
+        SpeedSource("prime_mover", speed=p.pump_speed),
+        *open_circuit_parts(p, motor),
         Inertia("inertia", J=p.inertia, w_start=p.initial_motor_speed),
         Damper("damper", d=p.damping),
         Fixed("ground"),
