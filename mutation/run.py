@@ -134,7 +134,8 @@ def run_package(name: str, spec: dict, sample: int, seed: int, equivalent: dict,
                 results.append({"mutant": key(item, copy), "outcome": outcome,
                                 "seconds": round(time.perf_counter() - started, 1),
                                 "diff": result.diff or ""})
-                print(f"  {name}: {key(item, copy)} {outcome}", flush=True)
+                print(f"  {name}: {key(item, copy)} {outcome} "
+                      f"({results[-1]['seconds']:.0f} s)", flush=True)
         finally:
             os.chdir(cwd)
     killed = sum(r["outcome"] == "killed" for r in results)

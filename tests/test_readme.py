@@ -130,6 +130,29 @@ def argv_of(command: str, folder: Path) -> list[str]:
     return out
 
 
+#: Commands whose reduced run (QUICK) another test executes with the same arguments and
+#: checks in detail: run there only, so that CI does not spend two minutes on each copy.
+RUN_ELSEWHERE = {
+    "hydrocomp reconcile": ("tests/library/test_reconciliation.py",
+                            "test_the_reconcile_command_writes_its_tables_and_report"),
+    "hydrocomp reconcile --n 32": ("tests/library/test_reconciliation.py",
+                                   "test_the_reconcile_command_writes_its_tables_and_report"),
+}
+
+
+def test_commands_run_elsewhere_are_run_there_with_the_same_arguments():
+    for command, (path, name) in RUN_ELSEWHERE.items():
+        assert command in commands(), command
+        source = (ROOT / path).read_text()
+        assert f"def {name}(" in source, (command, path, name)
+        # The other test's argument list is the reduced command's, word for word.
+        body = source.split(f"def {name}(", 1)[1].split("\ndef ", 1)[0]
+        reduced = shlex.split(QUICK[command])
+        reduced = [w for w in reduced if not w.startswith("out/")]
+        quoted = re.findall(r'"([^"]+)"', body)
+        assert all(w in quoted for w in reduced), (command, reduced, quoted)
+
+
 def test_the_readme_has_commands_and_each_is_classified():
     listed = commands()
     assert any(c.startswith("hydrocomp export-fmu") for c in listed)
@@ -161,7 +184,7 @@ def run_command(command: str, folder: Path) -> subprocess.CompletedProcess:
 def _runnable() -> list:
     params = []
     for command in commands():
-        if not_run_here(command):
+        if not_run_here(command) or command in RUN_ELSEWHERE:
             continue
         words = command.split()
         if command.startswith("hydrocomp ") and len(words) == 2 and words[1] in (
