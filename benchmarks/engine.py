@@ -232,7 +232,8 @@ def sweep_table(rows: list[dict]) -> list[str]:
              "law (the hose pressure passing 0 Pa, where the make-up valve opens over "
              "0.01 MPa: about a millisecond at the dense table's rates) with an error "
              "estimate that misses it leaves an error far above the rest of its column, at a "
-             "tolerance no neighbour predicts.", "",
+             "tolerance no neighbour predicts. The geometric mean over the eight tolerances "
+             "is the column's typical error, which one spike does not decide.", "",
              "| workload | rtol | native | jit | ME FMPy | CS FMPy |", "|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['workload']} | {r['rtol']:.0e} | "
@@ -245,6 +246,11 @@ def sweep_table(rows: list[dict]) -> list[str]:
             cells.append(f"{top[k][0]:.1e} (rtol {top['rtol']:.0e}, {top[k][1]} at "
                          f"{top[k][2]:.2f} s)")
         lines.append(f"| {name} | largest | " + " | ".join(cells) + " |")
+    for name in dict.fromkeys(r["workload"] for r in rows):
+        mine = [r for r in rows if r["workload"] == name]
+        means = [float(np.exp(np.mean([np.log(r[k][0]) for r in mine]))) for k in routes]
+        lines.append(f"| {name} | geometric mean | "
+                     + " | ".join(f"{m:.1e}" for m in means) + " |")
     return lines + [""]
 
 

@@ -116,13 +116,16 @@ def argv_of(command: str, folder: Path) -> list[str]:
     for placeholder, value in PLACEHOLDERS.items():
         command = command.replace(placeholder, value)
     words = shlex.split(command)
-    out = []
+    out: list[str] = []
     for word in words:
         if word == "NAME":  # hydrocomp describe NAME
             word = "VariableDisplacementPump"
         elif word == "DIR":
             word = str(folder / "DIR")
-        elif word.startswith("out/"):
+        elif word.startswith("out/") or out[-1:] == ["--out"]:
+            # What a command writes goes to the temporary folder, also where the README
+            # names a file of the repository (the benchmark's docs/performance.md): a run
+            # here, reduced by QUICK, must not overwrite the page.
             word = str(folder / word)
         elif (ROOT / word).is_file():
             word = str(ROOT / word)
