@@ -23,7 +23,8 @@ grid (10 ms) at rtol 1e-6 and 1e-8. FMPy scales its absolute tolerance by the st
 nominal values itself; hydrocomp's atol is per nominal value too: 1e-2 rtol for the test
 FMUs, rtol for the swing plant (the same absolute tolerance as FMPy's).
 
-Printed per case: the wall times (median of the repetitions; FMPy's includes loading its
+Printed per case: the wall times (median of the repetitions, the two taken alternately, at
+least 7 and as many as make 1 s of each, at most 60; FMPy's includes loading its
 FMU, hydrocomp's compiling the system's model), their ratio, and the errors:
 
 - Van der Pol: the largest state error on the grid against scipy's DOP853 at rtol 1e-13 on
@@ -121,13 +122,27 @@ def _error(name: str, t: np.ndarray, states: dict[str, np.ndarray],
     return float(np.max(np.abs(bounces - expected)))
 
 
-def _median_time(run: Any, repeat: int) -> tuple[float, Any]:
-    times, out = [], None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        out = run()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), out
+#: Each side runs at least this long in all [s]: a run of some 30 ms timed 7 times is at
+#: the mercy of a scheduler's hiccup, which then decides a ratio.
+MIN_SECONDS = 1.0
+#: ... but at most this many times.
+MAX_REPEAT = 60
+
+
+def _paired_times(ours: Any, theirs: Any, repeat: int) -> tuple[float, Any, float, Any]:
+    """Median wall times [s] of `ours` and `theirs` run alternately (so that a slow spell of
+    the machine falls on both), at least `repeat` times each and until each has run
+    `MIN_SECONDS` in all (at most `MAX_REPEAT` times); with the last result of each."""
+    times: tuple[list[float], list[float]] = ([], [])
+    results: list[Any] = [None, None]
+    while (len(times[0]) < repeat or min(sum(times[0]), sum(times[1])) < MIN_SECONDS) \
+            and len(times[0]) < MAX_REPEAT:
+        for k, run in enumerate((ours, theirs)):
+            start = time.perf_counter()
+            results[k] = run()
+            times[k].append(time.perf_counter() - start)
+    return (statistics.median(times[0]), results[0], statistics.median(times[1]),
+            results[1])
 
 
 def _row(name: str, version: str, path: Path, system: System, rtol: float,
@@ -143,8 +158,7 @@ def _row(name: str, version: str, path: Path, system: System, rtol: float,
                                  record_events=name == "ball")
 
     ours()  # the first run builds the integrators
-    t_ours, res = _median_time(ours, repeat)
-    t_theirs, ref = _median_time(theirs, repeat)
+    t_ours, res, t_theirs, ref = _paired_times(ours, theirs, repeat)
     grid = res.t
     if name == "vanderpol":
         fmpy_t = ref["time"]
@@ -213,8 +227,7 @@ def _swing_row(case: SwingCase, variant: str, version: str, path: Path, rtol: fl
 
     try:
         ours()  # the first run builds the integrators
-        t_ours, res = _median_time(ours, repeat)
-        t_theirs, ref = _median_time(theirs, repeat)
+        t_ours, res, t_theirs, ref = _paired_times(ours, theirs, repeat)
     finally:
         component.close()
     return {"model": "swing", "variant": variant, "fmi": version, "rtol": rtol,
@@ -320,8 +333,9 @@ def markdown(quick: bool = False) -> list[str]:
         "Wall time of `hydrocomp.simulate` of a model-exchange FMU imported with "
         "`FMUComponent` (CVODES; FMUs with events, or asking for completedIntegratorStep, "
         "through the event loop of `hydrocomp.events`) against `fmpy.simulate_fmu` (CVode) "
-        "on the same FMU, output every 10 ms, median of "
-        f"{3 if quick else 7} runs, FMPy's including loading its FMU and hydrocomp's "
+        "on the same FMU, output every 10 ms, median of at least "
+        f"{3 if quick else 7} runs taken alternately, and of as many as make 1 s of each "
+        "(at most 60), FMPy's including loading its FMU and hydrocomp's "
         "compiling the system; the suite's Van der Pol (5 s) and bouncing-ball (2 s) test "
         "FMUs made to ask for completedIntegratorStep, and the swing plant exported by "
         "`export_fmu` (inputs 0.8 and 500 N m, 10 s) asking for it or as exported. Error: "
