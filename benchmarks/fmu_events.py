@@ -129,13 +129,14 @@ MIN_SECONDS = 1.0
 MAX_REPEAT = 60
 
 
-def _paired_times(ours: Any, theirs: Any, repeat: int) -> tuple[float, Any, float, Any]:
+def _paired_times(ours: Any, theirs: Any, repeat: int, min_seconds: float
+                  ) -> tuple[float, Any, float, Any]:
     """Median wall times [s] of `ours` and `theirs` run alternately (so that a slow spell of
     the machine falls on both), at least `repeat` times each and until each has run
-    `MIN_SECONDS` in all (at most `MAX_REPEAT` times); with the last result of each."""
+    `min_seconds` in all (at most `MAX_REPEAT` times); with the last result of each."""
     times: tuple[list[float], list[float]] = ([], [])
     results: list[Any] = [None, None]
-    while (len(times[0]) < repeat or min(sum(times[0]), sum(times[1])) < MIN_SECONDS) \
+    while (len(times[0]) < repeat or min(sum(times[0]), sum(times[1])) < min_seconds) \
             and len(times[0]) < MAX_REPEAT:
         for k, run in enumerate((ours, theirs)):
             start = time.perf_counter()
@@ -146,7 +147,7 @@ def _paired_times(ours: Any, theirs: Any, repeat: int) -> tuple[float, Any, floa
 
 
 def _row(name: str, version: str, path: Path, system: System, rtol: float,
-         repeat: int) -> dict[str, Any]:
+         repeat: int, min_seconds: float) -> dict[str, Any]:
     t_end, dt = RUNS[name]
 
     def ours() -> Any:
@@ -158,7 +159,7 @@ def _row(name: str, version: str, path: Path, system: System, rtol: float,
                                  record_events=name == "ball")
 
     ours()  # the first run builds the integrators
-    t_ours, res, t_theirs, ref = _paired_times(ours, theirs, repeat)
+    t_ours, res, t_theirs, ref = _paired_times(ours, theirs, repeat, min_seconds)
     grid = res.t
     if name == "vanderpol":
         fmpy_t = ref["time"]
@@ -209,7 +210,7 @@ def relative_error(ref: Any, states: list[str], t: np.ndarray,
 
 
 def _swing_row(case: SwingCase, variant: str, version: str, path: Path, rtol: float,
-               repeat: int) -> dict[str, Any]:
+               repeat: int, min_seconds: float) -> dict[str, Any]:
     t_end, dt = RUNS["swing"]
     system = System("s")
     component = system.add(FMUComponent("f", path))
@@ -227,7 +228,7 @@ def _swing_row(case: SwingCase, variant: str, version: str, path: Path, rtol: fl
 
     try:
         ours()  # the first run builds the integrators
-        t_ours, res, t_theirs, ref = _paired_times(ours, theirs, repeat)
+        t_ours, res, t_theirs, ref = _paired_times(ours, theirs, repeat, min_seconds)
     finally:
         component.close()
     return {"model": "swing", "variant": variant, "fmi": version, "rtol": rtol,
@@ -244,7 +245,8 @@ def rows(quick: bool = False) -> list[dict[str, Any]]:
     the errors (Van der Pol: largest state error; ball: largest bounce-time error [s]; swing
     plant: largest relative state error), the events and the integrator calls (segments,
     0 off the event route) of hydrocomp's run."""
-    repeat = 3 if quick else 7
+    # --quick (the README's command as the tests run it): a look, not a measurement.
+    repeat, min_seconds = (3, 0.0) if quick else (7, MIN_SECONDS)
     out = []
     with tempfile.TemporaryDirectory() as folder:
         for name in ("vanderpol", "ball"):
@@ -253,14 +255,15 @@ def rows(quick: bool = False) -> list[dict[str, Any]]:
                 system = System("s")
                 component = system.add(FMUComponent("f", path))
                 for rtol in (1e-6, 1e-8):
-                    out.append({**_row(name, version, path, system, rtol, repeat),
+                    out.append({**_row(name, version, path, system, rtol, repeat, min_seconds),
                                 "variant": "completedIntegratorStep"})
                 component.close()
         case = SwingCase()
         for version in ("2.0", "3.0"):
             for variant, path in case.fmus(version, Path(folder)).items():
                 for rtol in (1e-6, 1e-8):
-                    out.append(_swing_row(case, variant, version, path, rtol, repeat))
+                    out.append(_swing_row(case, variant, version, path, rtol, repeat,
+                                               min_seconds))
     return out
 
 
@@ -333,9 +336,11 @@ def markdown(quick: bool = False) -> list[str]:
         "Wall time of `hydrocomp.simulate` of a model-exchange FMU imported with "
         "`FMUComponent` (CVODES; FMUs with events, or asking for completedIntegratorStep, "
         "through the event loop of `hydrocomp.events`) against `fmpy.simulate_fmu` (CVode) "
-        "on the same FMU, output every 10 ms, median of at least "
-        f"{3 if quick else 7} runs taken alternately, and of as many as make 1 s of each "
-        "(at most 60), FMPy's including loading its FMU and hydrocomp's "
+        "on the same FMU, output every 10 ms, median of "
+        + ("3 runs taken alternately (--quick), " if quick else
+           "at least 7 runs taken alternately, and of as many as make 1 s of each (at most "
+           "60), ")
+        + "FMPy's including loading its FMU and hydrocomp's "
         "compiling the system; the suite's Van der Pol (5 s) and bouncing-ball (2 s) test "
         "FMUs made to ask for completedIntegratorStep, and the swing plant exported by "
         "`export_fmu` (inputs 0.8 and 500 N m, 10 s) asking for it or as exported. Error: "
