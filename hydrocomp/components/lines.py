@@ -18,8 +18,6 @@ from .utils import (
     PEAK_PRESSURE_SOURCE,
     THESIS_MAX_PRESSURE,
     PartialFlowElement,
-    Scalar,
-    compact_step,
     smooth_ramp,
 )
 
@@ -261,20 +259,6 @@ class Orifice(PartialFlowElement):
                       * ca.sqrt(2 / self.density) * regularized_root)
 
 
-def relief_flow(dp: Scalar, cracking_pressure: Scalar, rated_flow: Scalar,
-                pressure_override: Scalar, transition_width: Scalar) -> Scalar:
-    """Flow through a relief valve [m^3/s] at the pressure drop `dp` [Pa] across it: the
-    characteristic of `ReliefValve`,
-
-        q = rated_flow / pressure_override * smooth_ramp(dp - cracking_pressure, width)
-              * compact_step(dp, width / 10)
-
-    (linear above cracking, rounded over `transition_width`, closed for dp <= 0)."""
-    opening = smooth_ramp(dp - cracking_pressure, transition_width)
-    seat = compact_step(dp, 0.1 * transition_width)
-    return rated_flow / pressure_override * opening * seat
-
-
 class ReliefValve(PartialFlowElement):
     """A pressure relief valve from `port_a` to `port_b`, opening above its cracking pressure
     with a linear pressure-flow characteristic, rounded off around cracking.
@@ -294,24 +278,17 @@ class ReliefValve(PartialFlowElement):
 
     # Equation
         q = rated_flow / pressure_override * smooth_ramp(dp - cracking_pressure, width)
-              * compact_step(dp, width / 10)
+              * dp / sqrt(dp^2 + (width / 10)^2)
         smooth_ramp(y, w) = w log(1 + exp(y / w))    (about max(y, 0); exp tails)
-        compact_step(y, v) = 0 (y <= 0), 6 s^5 - 15 s^4 + 10 s^3 (s = y / v), 1 (y >= v)
         loss_power = q dp  (>= 0)
 
-    The valve is a check valve in reverse: for 0 < dp < cracking it passes only the
-    exponentially small tail of the ramp (at 1 MPa below cracking, ``rated_flow * 0.1 *
-    e^-10``). The last factor is the seat: it closes the valve exactly for dp <= 0 (and is
-    1 above a tenth of the width), so the valve never passes flow against its seat nor
-    delivers power: without it a make-up valve whose line sits just above the tank pressure
-    passed its tail from the tank into the line, uphill, a negative loss. An earlier seat, the
-    smooth sign ``dp / sqrt(dp^2 + (width / 10)^2)``, passed the tail backwards instead:
-    for a `CheckValve`, cracking at three widths, ``width * exp(-3)`` of opening at dp = 0,
-    2.7 L/min from a line a kPa above the tank back into it. A pump stepping up from a line
-    held near the tank pressure then met a fold: the line stayed 1-2 kPa above the tank
-    while that backward tail swallowed the pump's surplus, until the surplus outgrew the
-    tail's largest flow and the pressure ran away, tens of milliseconds later, at a time
-    that each integrator placed differently.
+    The valve is a check valve in reverse: for dp < cracking it passes only the exponentially
+    small tail of the ramp (at 1 MPa below cracking, ``rated_flow * 0.1 * e^-10``). The last
+    factor (the sign of dp, rounded over a tenth of the width) makes that tail flow with the
+    pressure drop, never against it, so the valve never delivers power: without it a make-up
+    valve whose line sits just above the tank pressure passed its tail from the tank into
+    the line, a negative loss. Above cracking the factor is 1 within 0.5 (width /
+    10 / cracking)^2.
     """
 
     cracking_pressure = Parameter(35.0e6, "Pa", "cracking pressure", min=0.0,
@@ -328,8 +305,10 @@ class ReliefValve(PartialFlowElement):
     def build(self) -> None:
         super().build()
         _rate_ports(self, ("port_a", "port_b"))
-        self.equation(self.q == relief_flow(self.dp, self.cracking_pressure, self.rated_flow,
-                                            self.pressure_override, self.transition_width))
+        opening = smooth_ramp(self.dp - self.cracking_pressure, self.transition_width)
+        with_the_drop = self.dp / ca.sqrt(self.dp**2 + (0.1 * self.transition_width)**2)
+        self.equation(self.q == self.rated_flow / self.pressure_override * opening
+                      * with_the_drop)
         loss = self.variable("loss_power", unit="W", min=0.0, nominal=1.0e3,
                              description="power dissipated in the valve, q dp")
         self.equation(loss == self.q * self.dp)
@@ -347,7 +326,7 @@ class CheckValve(ReliefValve):
     # Parameters
     - `cracking_pressure` [Pa] (0.03 MPa), `rated_flow` [m^3/s] (280 L/min),
       `pressure_override` [Pa] (0.05 MPa), `transition_width` [Pa] (0.01 MPa):
-      see `ReliefValve`. Its seat (the law's last factor) shuts it exactly for dp <= 0.
+      see `ReliefValve`.
     """
 
     cracking_pressure = Parameter(0.03e6, "Pa", "cracking pressure", min=0.0,
@@ -446,5 +425,5 @@ class FlowSensor(PartialFlowElement):
 __all__ = [
     "CheckValve", "FlowSensor", "Hose", "LaminarLeakage", "Orifice",
     "PartialCompressibleVolume", "Plug", "PressureSensor", "PressureSource", "ReliefValve",
-    "Tank", "Volume", "relief_flow",
+    "Tank", "Volume",
 ]

@@ -102,20 +102,6 @@ def smooth_ramp(x: Scalar, width: float) -> Scalar:
     return width * (np.maximum(z, 0) + np.log1p(np.exp(-np.abs(z))))
 
 
-def compact_step(x: Scalar, width: float) -> Scalar:
-    """A step from 0 to 1 that is exact outside ``0 < x < width``: 0 for ``x <= 0``, 1 for
-    ``x >= width``, and the quintic smoothstep ``6 s^5 - 15 s^4 + 10 s^3`` of
-    ``s = x / width`` between, whose first and second derivatives vanish at both ends: twice
-    continuously differentiable, not infinitely like the other helpers, because it must be
-    exactly 0 on one side. For a valve's seat: a law times this step passes nothing at all
-    against the seat, where a smooth sign would pass a tail backwards."""
-    if is_symbolic(x):
-        s = ca.fmin(ca.fmax(x / width, 0.0), 1.0)
-    else:
-        s = np.clip(np.asarray(x, dtype=float) / width, 0.0, 1.0)
-    return s**3 * (s * (6.0 * s - 15.0) + 10.0)
-
-
 def smooth_floor(x: Scalar, floor: float, width: float | None = None) -> Scalar:
     """`x`, smoothly kept above `floor`: ``smooth_max(x, floor, width)`` (width defaults to
     `floor`)."""

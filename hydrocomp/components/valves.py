@@ -13,11 +13,25 @@ import casadi as ca
 
 from ..component import Component, Parameter
 from ..ports import HydraulicPort
-from .lines import _pressure_ratings, _rate_ports, relief_flow
+from .lines import _pressure_ratings, _rate_ports
 from .utils import Scalar, smooth_ramp
 
 #: The thesis's maximum flow, 140 cm^3/rev at 2000 rpm [m^3/s] (280 L/min).
 _THESIS_MAX_FLOW = 140e-6 * 2000.0 / 60.0
+
+
+def relief_flow(dp: Scalar, cracking_pressure: Scalar, rated_flow: Scalar,
+                pressure_override: Scalar, transition_width: Scalar) -> Scalar:
+    """Flow through a relief valve [m^3/s] at the pressure drop `dp` [Pa] across it: the
+    characteristic of `ReliefValve`,
+
+        q = rated_flow / pressure_override * smooth_ramp(dp - cracking_pressure, width)
+              * dp / sqrt(dp^2 + (width / 10)^2)
+
+    (linear above cracking, rounded over `transition_width`, never against the drop)."""
+    opening = smooth_ramp(dp - cracking_pressure, transition_width)
+    with_the_drop = dp / ca.sqrt(dp**2 + (0.1 * transition_width)**2)
+    return rated_flow / pressure_override * opening * with_the_drop
 
 
 def orifice_flow(area: Scalar, dp: Scalar, discharge_coefficient: Scalar, density: Scalar,

@@ -207,13 +207,11 @@ def test_swash_minus_one_half_on_the_over_center_and_the_one_quadrant_pump():
 
 # ------------------------------------------------------------------ valves
 def relief(dp, cracking=35e6, rated=140e-6 * 2000 / 60, override=1e6, width=1e5):
-    """ReliefValve's characteristic (its docstring): rated/override * w ln(1 + e^((dp -
-    cracking)/w)) * seat(dp), the seat 0 for dp <= 0, 6 s^5 - 15 s^4 + 10 s^3 of s =
-    dp / (w/10) between, 1 above."""
+    """ReliefValve's characteristic (docs/model.md): rated/override * w ln(1 + e^((dp -
+    cracking)/w)) * dp / sqrt(dp^2 + (w/10)^2)."""
     z = (dp - cracking) / width
     ramp = width * (np.maximum(z, 0) + np.log1p(np.exp(-np.abs(z))))
-    s = np.clip(dp / (0.1 * width), 0.0, 1.0)
-    return rated / override * ramp * s**3 * (6 * s**2 - 15 * s + 10)
+    return rated / override * ramp * dp / np.sqrt(dp**2 + (0.1 * width) ** 2)
 
 
 def test_cross_port_reliefs_are_symmetric():
@@ -224,10 +222,12 @@ def test_cross_port_reliefs_are_symmetric():
     np.testing.assert_allclose(q, -q[::-1], rtol=1e-12, atol=1e-18)
     np.testing.assert_allclose(q, relief(dp) - relief(-dp), rtol=1e-9, atol=1e-15)
     # 1 MPa above cracking either way the rated flow passes (280 L/min), plus the ramp's
-    # tail 0.1 MPa ln(1 + e^-10) over the 1 MPa override (the seat is 1 there).
+    # tail 0.1 MPa ln(1 + e^-10) over the 1 MPa override, times the sign factor
+    # dp / sqrt(dp^2 + (0.01 MPa)^2).
     r = evaluate(model, port_a__pressure=np.array([36e6, 0.0]),
                  port_b__pressure=np.array([0.0, 36e6]))
-    rated = 280 / 60000 * (1 + 0.1 * math.log1p(math.exp(-10)))
+    rated = (280 / 60000 * (1 + 0.1 * math.log1p(math.exp(-10)))
+             * 36e6 / math.hypot(36e6, 1e4))
     np.testing.assert_allclose(r["valves.q"], [rated, -rated], rtol=1e-9)
     assert np.all(r["valves.loss_power"] > 0)
 

@@ -185,11 +185,12 @@ def test_relief_valve_characteristic(dp, expected):
 
 def test_relief_valve_opening_is_smooth_at_cracking():
     bench = between(ReliefValve("relief"), 35e6, 0.0)
-    # smooth_ramp(0, w) = w ln 2, times the seat of lines.py, exactly 1 above w / 10.
+    # smooth_ramp(0, w) = w ln 2, times the sign factor dp / hypot(dp, w / 10) of lines.py.
     r = static(bench)
-    assert r["relief.q"] == pytest.approx(Q_MAX / 1e6 * 1e5 * math.log(2), rel=1e-12)
+    sign = 35e6 / math.hypot(35e6, 1e4)
+    assert r["relief.q"] == pytest.approx(Q_MAX / 1e6 * 1e5 * math.log(2) * sign, rel=1e-12)
     moved = static(bench, **{"relief.cracking_pressure": 20e6, "relief.pressure_override": 2e6})
-    assert moved["relief.q"] == pytest.approx(Q_MAX * 15e6 / 2e6, rel=1e-9)
+    assert moved["relief.q"] == pytest.approx(Q_MAX * 15e6 / 2e6 * sign, rel=1e-9)
 
 
 def test_tank_and_sensors():

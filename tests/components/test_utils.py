@@ -11,7 +11,6 @@ from hydrocomp.components import Inertia, PressureSource, SpeedSource, Volume
 from hydrocomp.components.utils import (
     PartialCompliantFlanges,
     PartialFlowElement,
-    compact_step,
     smooth_abs,
     smooth_clamp,
     smooth_floor,
@@ -84,31 +83,6 @@ class Coupling(PartialCompliantFlanges):
     def build(self) -> None:
         super().build()
         self.equation(self.tau == self.c * self.w_rel)
-
-
-def test_compact_step_is_exact_outside_its_width_and_twice_differentiable():
-    w = 0.4
-    # Exactly 0 for x <= 0 and exactly 1 for x >= w; 1/2 at w/2 (the quintic is odd about
-    # it); monotonic between.
-    assert np.all(compact_step(X[X <= 0], w) == 0.0)
-    assert np.all(compact_step(X[w <= X], w) == 1.0)
-    assert compact_step(w / 2, w) == pytest.approx(0.5, rel=1e-15)
-    assert np.all(np.diff(compact_step(X, w)) >= 0)
-    # CasADi agrees with NumPy; the first and second derivatives vanish on both sides of
-    # both ends (the slope 30 s^2 (1 - s)^2 / w has double roots at s = 0 and s = 1).
-    x = ca.SX.sym("x")
-    step = compact_step(x, w)
-    d1 = ca.gradient(step, x)
-    d2 = ca.gradient(d1, x)
-    f = ca.Function("f", [x], [step, d1, d2])
-    np.testing.assert_allclose(np.array(f.map(X.size)(X)[0]).ravel(), compact_step(X, w),
-                               rtol=0, atol=1e-15)
-    eps = 1e-9  # inside the width the second derivative is 60 s / w^2, s = eps / w
-    for edge in (0.0, w):
-        for side in (edge - eps, edge + eps):
-            _, first, second = (float(v) for v in f(side))
-            assert first == pytest.approx(0.0, abs=1e-12)
-            assert second == pytest.approx(0.0, abs=1e-6)
 
 
 def test_partials_give_their_ports_and_variables():

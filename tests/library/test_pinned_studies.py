@@ -33,17 +33,17 @@ ROOT = Path(__file__).resolve().parents[2]
 #: in points, ours - thesis). The velocity cases ignore the task.
 SWING = {
     ("velocity", "fixed", "point_to_point"): (
-        (4430493.521, 0.5077552327, 35762288.33, 119.1123358), 49.53, +1.25),
+        (4430491.484, 0.507754941, 35762288.36, 119.1122648), 49.53, +1.25),
     ("velocity", "variable", "point_to_point"): (
-        (4660085.926, 0.4900640384, 35768124.71, 120.2768181), 50.83, -1.82),
+        (4660087.476, 0.4900637723, 35768124.74, 120.2768003), 50.83, -1.82),
     ("position", "fixed", "point_to_point"): (
-        (1316198.077, 0.02056122484, 10000000.0, 7.970259119), 74.08, -72.02),
+        (1316221.967, 0.02056919748, 10000000.0, 7.970442272), 74.08, -72.02),
     ("position", "variable", "point_to_point"): (
-        (1843386.112, 0.01069105724, 33144454.55, 5.275102928), 71.65, -70.58),
+        (1843386.071, 0.01069105317, 33144414.72, 5.275098021), 71.65, -70.58),
     ("position", "fixed", "moving_target"): (
         (3743320.395, 0.5221826678, 11995626.52, 107.7850917), 74.08, -21.86),
     ("position", "variable", "moving_target"): (
-        (3694861.013, 0.5021546001, 35114397.93, 109.8662809), 71.65, -21.43),
+        (3694896.662, 0.5021368039, 35114397.94, 109.8654295), 71.65, -21.44),
 }
 #: Relative tolerance of the pins. The figures' own precision is the integration's: between
 #: rtol = atol = 1e-7 (the study's) and 1e-9 they move by at most 9e-6 relative (measured on
@@ -163,12 +163,12 @@ def test_the_thesis_study_page_states_the_pinned_tables_10_and_11():
 #: bisection, achieved H-infinity norm ||lft(P, K)||_inf and the analysis peaks NP, RS, RP
 #: over frequency (mu of N22, N11, N)
 ROBUST_DESIGNS = {
-    "velocity_multiplicative": (1.898780083, 1.898783044, 0.5888853389, 0.6619678866,
-                                1.149213313),
-    "velocity_additive": (1.258889978, 1.595793270, 0.4195840149, 1.107452024, 1.189509777),
-    "position_multiplicative": (13.53676760, 13.53678015, 3.736098733, 0.3714796789,
-                                4.081063933),
-    "position_additive": (10.39992517, 10.40133169, 2.287054993, 1.002682760, 3.124046219),
+    "velocity_multiplicative": (1.898780083, 1.898782929, 0.588885386, 0.661967848,
+                                1.149213330),
+    "velocity_additive": (1.258889978, 1.595799797, 0.419583612, 1.107451756, 1.189509890),
+    "position_multiplicative": (13.53676760, 13.53702737, 3.736091213, 0.371479421,
+                                4.081056266),
+    "position_additive": (10.39992517, 10.40004396, 2.287055075, 1.002683230, 3.124047577),
 }
 #: the synthesis and the mu bounds are iterative (bisection, D-scale search): a looser pin
 ROBUST_PIN = 1e-4
@@ -176,20 +176,21 @@ ROBUST_PIN = 1e-4
 #: equation's reciprocal condition estimate below SINGULAR_RCOND) is the limit of
 #: controllers whose gain grows without bound: rounding moves its closed-loop norm far more
 #: than the bisection's tolerance. The position/additive design is such (rcond 0 to 2e-12):
-#: its achieved norm was 10.40004 where it was first recorded, 10.40494 on a fresh install
-#: of constraints.txt, and 10.40133 on that install once the make-up valve's seat shut
-#: exactly (the design's operating point lies at the valve's closed seat), while SB10AD's
-#: gamma stayed 10.399925170 to all ten digits and the peaks NP, RS, RP moved by 1e-6 at
-#: most. So at the singular edge the pins are gamma and the peaks, and the achieved norm,
-#: one member of a family whose norms fall to gamma that rounding picks, is bounded below by
-#: gamma only (the pages quote it to four digits, 10.40, which all three values give).
+#: its achieved norm was 10.40004 where it was recorded and 10.40494 on a fresh install of
+#: constraints.txt (4.7e-4 apart), and a change of the make-up valve's seat that left the
+#: design's other figures within 1e-6 moved it to 10.40133 there, while SB10AD's gamma stayed
+#: 10.399925170 to all ten digits. So at the singular edge the pins are gamma and the peaks
+#: NP, RS, RP, and the achieved norm, one member of a family whose norms fall to gamma that
+#: rounding picks, is bounded below by gamma only (the pages quote it to four digits, 10.40).
 SINGULAR_RCOND = 1e-9
+
+
 #: 600-1400 rpm velocity cycle, variable motor: recorded cumulative efficiency [1]; the
 #: thesis's Table 11 entry for the same range [%]; the gap in points, ours - thesis
 ROBUST_CYCLE = {
-    "PID": (0.478633510, "velocity PID 600-1400 rpm", -16.20),
-    "velocity_additive": (0.479576319, "velocity robust 600-1400 rpm", -16.42),
-    "velocity_multiplicative": (0.472202174, "velocity robust 600-1400 rpm", -17.16),
+    "PID": (0.478633136, "velocity PID 600-1400 rpm", -16.20),
+    "velocity_additive": (0.479575896, "velocity robust 600-1400 rpm", -16.42),
+    "velocity_multiplicative": (0.472194504, "velocity robust 600-1400 rpm", -17.16),
 }
 
 
