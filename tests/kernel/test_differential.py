@@ -11,7 +11,7 @@ and gears of negative ratio (a ratio of exactly -1 makes negative aliases of spe
 their derivatives), sine, ramp and tabulated sources, and prescribed motions w = f(t) of
 inertias (index reduction of a constraint in time); the counts print with each family.
 
-The default run checks the same 2,000 circuits every time (four families of 500, drawn
+The default run checks the same 1,200 circuits every time (four families of 300, drawn
 derandomized); ``-m slow`` checks 4,000 (four of 1,000, also derandomized, so that CI is
 reproducible; cases they found are kept in test_differential_findings.py). The default run
 also simulates 100 circuits (25 per family) over 1 ms by `simulate` and by SciPy's Radau on
@@ -98,9 +98,14 @@ def _run(family: str, examples: int, points: int, record_property, capsys,
     assert tally.features["naive route could not integrate"] <= 0.05 * examples
 
 
+#: Circuits per family in the default run: 500 took about 220 s of the default run's CPU,
+#: which had reached its 10 minute budget; the slow run checks 1,000 per family.
+DEFAULT_FAMILY_EXAMPLES = 300
+
+
 @pytest.mark.parametrize("family", list(FAMILIES))
 def test_random_circuits_agree_with_the_naive_route(family, record_property, capsys):
-    _run(family, 500, 1, record_property, capsys, derandomize=True)
+    _run(family, DEFAULT_FAMILY_EXAMPLES, 1, record_property, capsys, derandomize=True)
 
 
 #: Simulated horizon [s]: a few time constants of a 1e-4 m^3 volume on an orifice or leak.
