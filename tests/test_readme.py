@@ -135,12 +135,10 @@ def argv_of(command: str, folder: Path) -> list[str]:
 
 #: Commands whose reduced run (QUICK) another test executes with the same arguments and
 #: checks in detail: run there only, so that CI does not spend two minutes on each copy.
-RUN_ELSEWHERE = {
-    "hydrocomp reconcile": ("tests/library/test_reconciliation.py",
-                            "test_the_reconcile_command_writes_its_tables_and_report"),
-    "hydrocomp reconcile --n 32": ("tests/library/test_reconciliation.py",
-                                   "test_the_reconcile_command_writes_its_tables_and_report"),
-}
+_RECONCILE_TEST = ("tests/library/test_reconciliation.py",
+                   "test_the_reconcile_command_writes_its_tables_and_report")
+RUN_ELSEWHERE = {"hydrocomp reconcile": _RECONCILE_TEST,
+                 "hydrocomp reconcile --n 32": _RECONCILE_TEST}
 
 
 def test_commands_run_elsewhere_are_run_there_with_the_same_arguments():
@@ -153,7 +151,8 @@ def test_commands_run_elsewhere_are_run_there_with_the_same_arguments():
         reduced = shlex.split(QUICK[command])
         reduced = [w for w in reduced if not w.startswith("out/")]
         quoted = re.findall(r'"([^"]+)"', body)
-        assert all(w in quoted for w in reduced), (command, reduced, quoted)
+        runs = [quoted[k:k + len(reduced)] for k in range(len(quoted))]
+        assert reduced in runs, (command, reduced, quoted)
 
 
 def test_the_readme_has_commands_and_each_is_classified():

@@ -177,12 +177,10 @@ ROBUST_PIN = 1e-4
 #: controllers whose gain grows without bound: rounding moves its closed-loop norm far more
 #: than the bisection's tolerance. The position/additive design is such (rcond 0 to 2e-12):
 #: its achieved norm was 10.40004 where it was recorded and 10.40494 on a fresh install of
-#: constraints.txt (4.7e-4 apart), and a change of the make-up valve's seat that left the
-#: design's other figures within 1e-6 moved it to 10.40133 there, while SB10AD's gamma stayed
-#: 10.399925170 to all ten digits. So at the singular edge the pins are gamma and the peaks
-#: NP, RS, RP, and the achieved norm, one member of a family whose norms fall to gamma that
-#: rounding picks, is bounded below by gamma only (the pages quote it to four digits, 10.40).
-SINGULAR_RCOND = 1e-9
+#: constraints.txt (4.7e-4 apart), while SB10AD's gamma, pinned beside it, was 10.399925170
+#: on both to ten digits and its peaks NP, RS, RP agree to 1e-4. So at the singular edge the
+#: achieved norm is pinned to SINGULAR_PIN.
+SINGULAR_RCOND, SINGULAR_PIN = 1e-9, 1e-3
 
 
 #: 600-1400 rpm velocity cycle, variable motor: recorded cumulative efficiency [1]; the
@@ -199,9 +197,10 @@ def test_robust_design_figures_are_the_recorded_ones(designs, name):
     d = designs[name]
     gamma, achieved, np_peak, rs_peak, rp_peak = ROBUST_DESIGNS[name]
     peaks = d.measures.peaks()
+    singular = float(np.min(d.synthesis.rcond[2:])) < SINGULAR_RCOND
     assert d.synthesis.gamma == pytest.approx(gamma, rel=ROBUST_PIN)
-    if float(np.min(d.synthesis.rcond[2:])) >= SINGULAR_RCOND:
-        assert d.synthesis.achieved_norm == pytest.approx(achieved, rel=ROBUST_PIN)
+    assert d.synthesis.achieved_norm == pytest.approx(
+        achieved, rel=SINGULAR_PIN if singular else ROBUST_PIN)
     # Whatever the edge, no controller does better than the bisection's optimum.
     assert d.synthesis.achieved_norm >= d.synthesis.gamma * (1 - 1e-6)
     assert [peaks["NP"], peaks["RS"], peaks["RP"]] == pytest.approx(
